@@ -1,0 +1,127 @@
+"""Array backend: one code path for numpy and torch (through array-api-compat).
+
+Dtype policy (the same everywhere in camcal):
+
+- Python numbers, lists and integer arrays become float64.
+- Floating arrays keep their precision: numpy float32 stays float32, a torch tensor keeps
+  its dtype and device, so autograd and the GPU keep working.
+- Mixed inputs take the widest floating dtype among the arrays given.
+- Torch wins over numpy: when any input is a torch tensor, numpy inputs are moved to its
+  device, and the output is a torch tensor.
+
+Nothing here imports torch: a torch tensor can only exist when torch is already imported.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .errors import CamcalError
+
+__all__ = ["Array", "as_python", "assemble", "coerce", "device_of", "epsilon", "first_failure", "is_torch", "namespace"]
+
+Array = Any
+"""A numpy array or a torch tensor (shapes are given as ``(*, ...)`` in docstrings)."""
+
+
+def is_torch(value: object) -> bool:
+    """True when ``value`` is a torch tensor (without importing torch)."""
+    torch = sys.modules.get("torch")
+    return torch is not None and isinstance(value, torch.Tensor)
+
+
+def namespace(*values: object) -> Any:
+    """The array-API namespace for ``values``: torch's when any is a tensor, else numpy's."""
+    from array_api_compat import array_namespace
+
+    tensors = [v for v in values if is_torch(v)]
+    if tensors:
+        return array_namespace(*tensors)
+    return array_namespace(np.empty(0))
+
+
+def _is_float_array(value: object) -> bool:
+    if is_torch(value):
+        return bool(value.is_floating_point())  # type: ignore[attr-defined]
+    return isinstance(value, np.ndarray | np.generic) and np.issubdtype(value.dtype, np.floating)
+
+
+def coerce(values: Sequence[object], names: Sequence[str]) -> tuple[Any, list[Array]]:
+    """Convert ``values`` to floating arrays of one namespace, dtype and device.
+
+    Returns ``(xp, arrays)``; the arrays are not broadcast against each other. A value that
+    is not real-valued numeric raises :class:`CamcalError` naming it.
+
+    >>> xp, (a, b) = coerce([1, np.float32([2.0])], ["a", "b"])
+    >>> a.dtype, b.dtype
+    (dtype('float32'), dtype('float32'))
+    """
+    xp = namespace(*values)
+    floats = [v.dtype for v in values if _is_float_array(v)]  # type: ignore[attr-defined]
+    dtype = xp.result_type(*floats) if floats else xp.float64
+    device = next((v.device for v in values if is_torch(v)), None)  # type: ignore[attr-defined]
+    arrays = []
+    for value, name in zip(values, names, strict=True):
+        if is_torch(value):
+            arrays.append(value.to(dtype=dtype, device=device))  # type: ignore[attr-defined]
+            continue
+        try:
+            host = np.asarray(value)
+        except (TypeError, ValueError):
+            host = np.asarray(None)
+        if not (np.issubdtype(host.dtype, np.integer) or np.issubdtype(host.dtype, np.floating)
+                or host.dtype == np.bool_):
+            raise CamcalError(f"{name} must be a real number or an array of real numbers; got {value!r}")
+        arrays.append(xp.asarray(host, dtype=dtype, device=device))
+    return xp, arrays
+
+
+def assemble(xp: Any, entries: dict[tuple[int, int], Array | float], size: tuple[int, int],
+             like: Array) -> Array:
+    """A ``(*, m, n)`` matrix that is zero except for ``entries`` (``(row, col) -> value``).
+
+    Array entries broadcast to one batch shape; the output has ``like``'s dtype and device.
+    Writing into one preallocated output keeps a million-camera batch near the memory floor
+    and stays differentiable in torch.
+    """
+    arrays = [e for e in entries.values() if not isinstance(e, int | float)]
+    shape = xp.broadcast_arrays(like, *arrays)[0].shape
+    out = xp.zeros((*shape, *size), dtype=like.dtype, device=device_of(like))
+    for (row, col), value in entries.items():
+        out[..., row, col] = value + 0.0  # + 0.0 turns -0.0 into 0.0
+    return out
+
+
+def device_of(array: Array) -> Any:
+    """The device of ``array`` (``"cpu"`` for numpy)."""
+    from array_api_compat import device
+
+    return device(array)
+
+
+def first_failure(xp: Any, bad: Array, value: Array, name: str) -> str:
+    """``"name[i, j] = v"`` for the first ``True`` of ``bad`` (``"name = v"`` for a scalar)."""
+    shape = tuple(bad.shape)
+    flat = xp.reshape(bad, (-1,))
+    position = int(xp.nonzero(flat)[0][0])
+    index = tuple(int(i) for i in np.unravel_index(position, shape)) if shape else ()
+    shown = xp.reshape(xp.broadcast_to(value, shape), (-1,))[position]
+    shown = float(shown.item() if hasattr(shown, "item") else shown)
+    where = f"[{', '.join(map(str, index))}]" if index else ""
+    return f"{name}{where} = {shown!r}"
+
+
+def epsilon(xp: Any, array: Array) -> float:
+    """Machine epsilon of ``array``'s floating dtype."""
+    return float(xp.finfo(array.dtype).eps)
+
+
+def as_python(value: Array) -> Any:
+    """A float64 numpy scalar or 0-d array as a Python ``float``; anything else unchanged."""
+    if isinstance(value, np.ndarray | np.generic) and value.ndim == 0 and value.dtype == np.float64:
+        return float(value)
+    return value

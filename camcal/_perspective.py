@@ -1,0 +1,145 @@
+"""The one perspective-matrix kernel behind every camcal projection, and its inverse.
+
+A perspective matrix is described by five image-plane terms in OpenGL's form (right-handed
+eye space, NDC y up), exactly the glFrustum rows of the seed::
+
+    [[m00, m01, m02, 0],      m00 = 2n/(r-l)   m02 = (r+l)/(r-l)   m01 = skew term
+     [0,   m11, m12, 0],      m11 = 2n/(t-b)   m12 = (t+b)/(t-b)
+     [0,   0,   A,   B],
+     [0,   0,   -1,  0]]
+
+plus ``near``, ``far`` and a :class:`~camcal.conventions.ClipSpace`. Other clip spaces
+change signs and the depth row only: ``ndc_y="down"`` negates row 1; a left-handed eye space
+(looking down +z) negates column 2; the depth row maps the eye distance d = near to NDC
+z = z_n and d = far to z = z_f (``ClipSpace.ndc_depth_near_far``):
+
+    A = h (z_f f - z_n n) / (f - n),   B = (z_n - z_f) f n / (f - n),   h = -1 (right), +1 (left)
+
+which for OpenGL (z_n, z_f = -1, 1) is the seed's A = -(f+n)/(f-n), B = -2fn/(f-n), and for
+f = inf its limit A = h z_f, B = (z_n - z_f) n.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+from ._backend import Array, assemble, coerce, epsilon
+from ._checks import check_rule
+from .conventions import ClipSpace
+from .errors import CamcalError
+
+
+class PerspectiveTerms(NamedTuple):
+    """The five image-plane terms (OpenGL form) and the depth planes of a perspective matrix."""
+
+    m00: Array
+    m01: Array
+    m02: Array
+    m11: Array
+    m12: Array
+    near: Array
+    far: Array
+
+
+def check_near_far(xp: Any, near: Array, far: Array) -> None:
+    """0 < near < far <= inf, near finite, neither NaN (messages name the batch element)."""
+    check_rule(xp, xp.isfinite(near) & (near > 0), near, "near", "be positive and finite")
+    ok = far > near  # False for NaN
+    check_rule(xp, ok, xp.broadcast_to(far, xp.broadcast_arrays(near, far)[0].shape), "far",
+               "be greater than near (an infinite far plane is far = inf)")
+
+
+def reciprocal(xp: Any, x: Array) -> Array:
+    """1/x with 1/0 = inf, without a division-by-zero warning (and finite gradients)."""
+    zero = x == 0
+    return xp.where(zero, float("inf"), 1 / xp.where(zero, 1.0, x))
+
+
+def _handedness_sign(space: ClipSpace) -> float:
+    return -1.0 if space.handedness == "right" else 1.0
+
+
+def depth_row(xp: Any, near: Array, far: Array, space: ClipSpace) -> tuple[Array, Array]:
+    """``(A / h, B)``: the depth row's terms before the handedness sign ``h`` (see module)."""
+    z_near, z_far = space.ndc_depth_near_far
+    finite = xp.isfinite(far)
+    f = xp.where(finite, far, 2.0 * near)  # any finite stand-in: keeps NaN out of gradients
+    a = xp.where(finite, (z_far * f - z_near * near) / (f - near), z_far)
+    b = xp.where(finite, (z_near - z_far) * f * near / (f - near), (z_near - z_far) * near)
+    return a, b
+
+
+def perspective_matrix(xp: Any, terms: PerspectiveTerms, space: ClipSpace) -> Array:
+    """The ``(*, 4, 4)`` matrix of ``terms`` in ``space`` (clip = P @ [x, y, z, 1])."""
+    h = _handedness_sign(space)
+    y = 1.0 if space.ndc_y == "up" else -1.0
+    a, b = depth_row(xp, terms.near, terms.far, space)
+    entries = {
+        (0, 0): terms.m00,
+        (0, 1): terms.m01,
+        (0, 2): -h * terms.m02,
+        (1, 1): y * terms.m11,
+        (1, 2): -h * y * terms.m12,
+        (2, 2): h * a,
+        (2, 3): b,
+        (3, 2): h,
+    }
+    return assemble(xp, entries, (4, 4), like=terms.m00)
+
+
+_ZEROS = ((0, 3), (1, 0), (1, 3), (2, 0), (2, 1), (3, 0), (3, 1), (3, 3))
+
+
+def perspective_terms(
+    P: Array, space: ClipSpace, name: str = "P", *, mirrored_ok: bool = False
+) -> tuple[Any, PerspectiveTerms]:
+    """Recover :class:`PerspectiveTerms` from a ``(*, 4, 4)`` matrix built for ``space``.
+
+    ``P`` may carry any non-zero homogeneous scale. Entries that no perspective camera
+    produces must vanish (to 64 ulp of the matrix's largest entry); the focal terms must be
+    positive (non-zero with ``mirrored_ok``, as glFrustum allows l > r or b > t) and the
+    planes must satisfy 0 < near < far <= inf. Returns ``(xp, terms)``.
+    """
+    xp, (P,) = coerce([P], [name])
+    if P.ndim < 2 or tuple(P.shape[-2:]) != (4, 4):
+        raise CamcalError(f"{name} must have shape (*, 4, 4); got shape {tuple(P.shape)}")
+    check_rule(xp, xp.isfinite(P), P, name, "have finite entries")
+    h = _handedness_sign(space)
+    scale = P[..., 3, 2] * h
+    check_rule(xp, scale != 0, P[..., 3, 2], f"{name}[3, 2]",
+               "be non-zero in a perspective matrix (a zero there is an orthographic matrix)")
+    Q = P / scale[..., None, None]
+    tolerance = 64 * epsilon(xp, Q)
+    largest = xp.max(xp.max(xp.abs(Q), axis=-1), axis=-1)
+    for i, j in _ZEROS:
+        entry = Q[..., i, j]
+        check_rule(xp, xp.abs(entry) <= tolerance * largest, entry, f"{name}[{i}, {j}]",
+                   f"be zero in a perspective projection of this form (after scaling {name}[3, 2] to {h:+.0f})")
+    y = 1.0 if space.ndc_y == "up" else -1.0
+    m00, m01, m02 = Q[..., 0, 0], Q[..., 0, 1], -h * Q[..., 0, 2]
+    m11, m12 = y * Q[..., 1, 1], -h * y * Q[..., 1, 2]
+    if mirrored_ok:
+        check_rule(xp, m00 != 0, Q[..., 0, 0], f"{name}[0, 0]", "be non-zero (left == right)")
+        check_rule(xp, m11 != 0, Q[..., 1, 1], f"{name}[1, 1]", "be non-zero (bottom == top)")
+    else:
+        check_rule(xp, m00 > 0, Q[..., 0, 0], f"{name}[0, 0]", "be positive (a mirrored x axis is no pinhole camera)")
+        flip_hint = "down" if space.ndc_y == "up" else "up"
+        check_rule(xp, m11 > 0, Q[..., 1, 1], f"{name}[1, 1]",
+                   f"be {'positive' if y > 0 else 'negative'} for NDC y {space.ndc_y} "
+                   f"(a matrix with the other sign was built for ndc_y='{flip_hint}')")
+    z_near, z_far = space.ndc_depth_near_far
+    a, b = h * Q[..., 2, 2], Q[..., 2, 3]
+    check_rule(xp, b != 0, b, f"{name}[2, 3]", "be non-zero (near and far planes are not recoverable)")
+    inverse_near = (z_near - a) / b
+    inverse_far = (z_far - a) / b
+    check_rule(xp, inverse_near > 0, reciprocal(xp, inverse_near), "near",
+               f"be positive (recovered from {name}[2, 2] and {name}[2, 3] for depth range "
+               f"{space.depth_range}{', reversed' if space.reversed_z else ''})")
+    # 1/far may land a few ulp below zero for an infinite or enormous far plane
+    slack = tolerance * (xp.abs(a) + abs(z_far)) / xp.abs(b)
+    check_rule(xp, (inverse_far >= -slack) & (inverse_far < inverse_near), reciprocal(xp, inverse_far), "far",
+               f"be greater than near (recovered from {name}[2, 2] and {name}[2, 3])")
+    near = 1 / inverse_near
+    far = reciprocal(xp, xp.where(inverse_far > 0, inverse_far, 0.0))
+    return xp, PerspectiveTerms(m00, m01, m02, m11, m12, near, far)
+

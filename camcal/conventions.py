@@ -1,0 +1,115 @@
+"""Clip-space conventions of the graphics APIs, and the named presets.
+
+Every matrix function of camcal takes ``api=`` (a preset name or a :class:`ClipSpace`) and
+keyword overrides of its fields. The meaning of each field, the presets and the
+specification each follows are in docs/conventions.md, section "Clip space".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Literal
+
+from ._checks import check_choice
+from .errors import CamcalError
+
+__all__ = ["API_PRESETS", "ClipSpace", "clip_space"]
+
+DepthRange = Literal["negative_one_to_one", "zero_to_one"]
+NdcY = Literal["up", "down"]
+Handedness = Literal["right", "left"]
+Origin = Literal["bottom_left", "top_left"]
+
+DEPTH_RANGES: tuple[str, ...] = ("negative_one_to_one", "zero_to_one")
+NDC_Y: tuple[str, ...] = ("up", "down")
+HANDEDNESS: tuple[str, ...] = ("right", "left")
+ORIGINS: tuple[str, ...] = ("bottom_left", "top_left")
+
+
+@dataclass(frozen=True)
+class ClipSpace:
+    """Where a projection matrix sends the camera's view volume.
+
+    - ``depth_range``: NDC z of the visible volume, ``"negative_one_to_one"`` (OpenGL's
+      default, glm's ``NO``) or ``"zero_to_one"`` (Vulkan, Direct3D, Metal, WebGPU, OpenGL
+      with ``glClipControl(..., GL_ZERO_TO_ONE)``; glm's ``ZO``).
+    - ``reversed_z``: near plane at the far end of the range (NDC z = 1) and far plane at the
+      near end (-1 or 0); with ``"zero_to_one"`` and a float depth buffer this gives nearly
+      uniform relative depth precision.
+    - ``ndc_y``: ``"up"`` when NDC y = +1 is the top row of the image (OpenGL, Direct3D,
+      Metal, WebGPU), ``"down"`` when it is the bottom row (Vulkan).
+    - ``handedness``: of the eye (view) space, ``"right"`` = x right, y up, looking down -z
+      (OpenGL, glm's ``RH``); ``"left"`` = x right, y up, looking down +z (D3DX ``…LH``,
+      glm's ``LH``).
+    - ``framebuffer_origin``: where row 0 of the framebuffer lies in window coordinates,
+      ``"bottom_left"`` (OpenGL) or ``"top_left"`` (the others). It does not change the matrix
+      (``ndc_y`` already says which NDC y is the image top); it says whether a read-back image
+      must be flipped to put the top row first.
+
+    >>> clip_space("vulkan")
+    ClipSpace(depth_range='zero_to_one', reversed_z=False, ndc_y='down', handedness='right', framebuffer_origin='top_left')
+    """
+
+    depth_range: DepthRange = "negative_one_to_one"
+    reversed_z: bool = False
+    ndc_y: NdcY = "up"
+    handedness: Handedness = "right"
+    framebuffer_origin: Origin = "bottom_left"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depth_range", check_choice(self.depth_range, "depth_range", DEPTH_RANGES))
+        object.__setattr__(self, "ndc_y", check_choice(self.ndc_y, "ndc_y", NDC_Y))
+        object.__setattr__(self, "handedness", check_choice(self.handedness, "handedness", HANDEDNESS))
+        object.__setattr__(
+            self, "framebuffer_origin", check_choice(self.framebuffer_origin, "framebuffer_origin", ORIGINS)
+        )
+        if not isinstance(self.reversed_z, bool):
+            raise CamcalError(f"reversed_z must be True or False; got {self.reversed_z!r}")
+
+    @property
+    def ndc_depth_near_far(self) -> tuple[float, float]:
+        """NDC z of the near and of the far plane, e.g. ``(-1.0, 1.0)`` for OpenGL."""
+        low = -1.0 if self.depth_range == "negative_one_to_one" else 0.0
+        return (1.0, low) if self.reversed_z else (low, 1.0)
+
+    @property
+    def name(self) -> str:
+        """A glm-style name that spells out every field, e.g. ``"RH_NO_yup"``."""
+        hand = "RH" if self.handedness == "right" else "LH"
+        depth = "NO" if self.depth_range == "negative_one_to_one" else "ZO"
+        return f"{hand}_{depth}{'_reversed' if self.reversed_z else ''}_y{self.ndc_y}"
+
+
+API_PRESETS: dict[str, ClipSpace] = {
+    "opengl": ClipSpace("negative_one_to_one", False, "up", "right", "bottom_left"),
+    "vulkan": ClipSpace("zero_to_one", False, "down", "right", "top_left"),
+    "direct3d": ClipSpace("zero_to_one", False, "up", "left", "top_left"),
+    "metal": ClipSpace("zero_to_one", False, "up", "right", "top_left"),
+    "webgpu": ClipSpace("zero_to_one", False, "up", "right", "top_left"),
+}
+"""The clip space of each API, as its specification defines it (docs/conventions.md)."""
+
+
+def clip_space(
+    api: str | ClipSpace = "opengl",
+    *,
+    depth_range: str | None = None,
+    reversed_z: bool | None = None,
+    ndc_y: str | None = None,
+    handedness: str | None = None,
+    framebuffer_origin: str | None = None,
+) -> ClipSpace:
+    """The :class:`ClipSpace` of preset ``api`` (or a given one), with explicit overrides.
+
+    >>> clip_space("opengl", depth_range="zero_to_one", reversed_z=True).name
+    'RH_ZO_reversed_yup'
+    """
+    base = api if isinstance(api, ClipSpace) else API_PRESETS[check_choice(api, "api", tuple(API_PRESETS))]
+    overrides = {
+        "depth_range": depth_range,
+        "reversed_z": reversed_z,
+        "ndc_y": ndc_y,
+        "handedness": handedness,
+        "framebuffer_origin": framebuffer_origin,
+    }
+    return replace(base, **{k: v for k, v in overrides.items() if v is not None})

@@ -1,0 +1,159 @@
+"""Pinhole intrinsics (OpenCV's K) and the pixel-centre conventions.
+
+Conventions: docs/conventions.md, sections "Camera frames" and "Pixel coordinates".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any, Literal
+
+import numpy as np
+
+from ._backend import Array, assemble, coerce
+from ._checks import check_choice, check_rule
+from .errors import CamcalError
+
+__all__ = [
+    "PIXEL_CONVENTIONS",
+    "Intrinsics",
+    "PixelConvention",
+    "convert_pixel_convention",
+    "pixel_centre_offset",
+]
+
+PixelConvention = Literal["opencv", "corner"]
+PIXEL_CONVENTIONS: tuple[str, ...] = ("opencv", "corner")
+
+
+def pixel_centre_offset(pixel_convention: str) -> float:
+    """Where the centre of the top-left pixel lies in ``pixel_convention``: 0.0 or 0.5.
+
+    ``"opencv"``: (0, 0) is the centre of the top-left pixel, the image spans
+    [-0.5, W - 0.5] x [-0.5, H - 0.5]. ``"corner"`` (COLMAP, pyrender, NeRF files): (0, 0) is
+    the top-left corner of the image, pixel centres sit at half-integers, the image spans
+    [0, W] x [0, H]. A coordinate in ``pixel_convention`` is the OpenCV one plus this offset.
+
+    >>> pixel_centre_offset("corner")
+    0.5
+    """
+    return 0.5 if check_choice(pixel_convention, "pixel_convention", PIXEL_CONVENTIONS) == "corner" else 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class Intrinsics:
+    """Pinhole intrinsics of one camera or a batch of cameras.
+
+    For a point (x, y, z) of the OpenCV camera frame (x right, y down, z forward, z > 0)
+
+    .. math:: u = f_x x/z + s\\,y/z + c_x, \\qquad v = f_y y/z + c_y
+
+    where (u, v) are pixel coordinates of the image of ``width`` x ``height`` pixels. Whether
+    (cx, cy) is measured from the centre of the top-left pixel (OpenCV) or from its corner is
+    not stored here: the functions that interpret an ``Intrinsics`` take
+    ``pixel_convention="opencv" | "corner"``.
+
+    Every field is a Python number, a numpy array or a torch tensor; arrays broadcast against
+    each other to :attr:`batch_shape`. Validated on construction: fx, fy positive and finite;
+    width, height positive integers; cx, cy, skew finite.
+
+    >>> K = Intrinsics(fx=500.0, fy=500.0, cx=319.5, cy=239.5, width=640, height=480)
+    >>> K.matrix()
+    array([[500. ,   0. , 319.5],
+           [  0. , 500. , 239.5],
+           [  0. ,   0. ,   1. ]])
+    """
+
+    fx: Any
+    fy: Any
+    cx: Any
+    cy: Any
+    width: Any
+    height: Any
+    skew: Any = 0.0
+
+    def __post_init__(self) -> None:
+        names = [f.name for f in fields(self)]
+        given = [getattr(self, name) for name in names]
+        xp, arrays = coerce(given, names)
+        values = dict(zip(names, arrays, strict=True))
+        for name in ("fx", "fy"):
+            a = values[name]
+            check_rule(xp, xp.isfinite(a) & (a > 0), a, name, "be positive and finite")
+        for name in ("width", "height"):
+            a = values[name]
+            ok = xp.isfinite(a) & (a > 0)
+            ok = ok & (xp.floor(xp.where(ok, a, 0.0)) == xp.where(ok, a, 0.0))
+            check_rule(xp, ok, a, name, "be a positive whole number of pixels")
+        for name in ("cx", "cy", "skew"):
+            a = values[name]
+            check_rule(xp, xp.isfinite(a), a, name, "be finite")
+        for name, original in zip(names, given, strict=True):
+            if isinstance(original, bool):
+                raise CamcalError(f"{name} must be a number; got {original!r}")
+            object.__setattr__(self, name, _stored(original, values[name], name))
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """The broadcast shape of all fields (``()`` for one camera)."""
+        xp, arrays = coerce([getattr(self, f.name) for f in fields(self)], [f.name for f in fields(self)])
+        return tuple(xp.broadcast_arrays(*arrays)[0].shape)
+
+    def matrix(self) -> Array:
+        """The camera matrix K, shape ``(*batch_shape, 3, 3)``.
+
+        K = [[fx, skew, cx], [0, fy, cy], [0, 0, 1]], in this camera's own pixel convention.
+        """
+        xp, (fx, fy, cx, cy, skew) = coerce(
+            [self.fx, self.fy, self.cx, self.cy, self.skew], ["fx", "fy", "cx", "cy", "skew"]
+        )
+        entries = {(0, 0): fx, (0, 1): skew, (0, 2): cx, (1, 1): fy, (1, 2): cy, (2, 2): 1.0}
+        return assemble(xp, entries, (3, 3), like=fx)
+
+    @classmethod
+    def from_matrix(cls, K: Array, width: Any, height: Any) -> Intrinsics:
+        """Intrinsics from a camera matrix K of shape ``(*, 3, 3)``.
+
+        K may carry any non-zero homogeneous scale (it is divided by K[2, 2]); its entries
+        K[1, 0], K[2, 0], K[2, 1] must be zero.
+
+        >>> import numpy as np
+        >>> Intrinsics.from_matrix(np.array([[800, 0, 320], [0, 810, 240], [0, 0, 1]]), 640, 480).fy
+        810.0
+        """
+        xp, (K,) = coerce([K], ["K"])
+        if K.ndim < 2 or tuple(K.shape[-2:]) != (3, 3):
+            raise CamcalError(f"K must have shape (*, 3, 3); got shape {tuple(K.shape)}")
+        scale = K[..., 2, 2]
+        check_rule(xp, xp.isfinite(scale) & (scale != 0), scale, "K[2, 2]", "be finite and non-zero")
+        K = K / scale[..., None, None]
+        for (i, j) in ((1, 0), (2, 0), (2, 1)):
+            entry = K[..., i, j]
+            check_rule(xp, entry == 0, entry, f"K[{i}, {j}]", "be zero in a pinhole camera matrix")
+        return cls(fx=K[..., 0, 0], fy=K[..., 1, 1], cx=K[..., 0, 2], cy=K[..., 1, 2],
+                   width=width, height=height, skew=K[..., 0, 1])
+
+
+def _stored(original: object, coerced: Array, name: str) -> Any:
+    """What a field keeps: scalars as Python numbers (sizes as ``int``), arrays as arrays."""
+    if isinstance(original, int | float) or (
+        isinstance(coerced, np.ndarray) and coerced.ndim == 0 and coerced.dtype == np.float64
+    ):
+        number = float(coerced)
+        return int(number) if name in ("width", "height") else number
+    return coerced
+
+
+def convert_pixel_convention(K: Intrinsics, source: str, target: str) -> Intrinsics:
+    """The same camera with its principal point expressed in ``target``'s pixel convention.
+
+    cx_target = cx_source - offset(source) + offset(target), likewise cy, where offset is
+    :func:`pixel_centre_offset`; focal lengths, skew and size are unchanged.
+
+    >>> K = Intrinsics(fx=500.0, fy=500.0, cx=320.0, cy=240.0, width=640, height=480)
+    >>> convert_pixel_convention(K, source="corner", target="opencv").cx
+    319.5
+    """
+    shift = pixel_centre_offset(target) - pixel_centre_offset(source)
+    return Intrinsics(fx=K.fx, fy=K.fy, cx=K.cx + shift, cy=K.cy + shift,
+                      width=K.width, height=K.height, skew=K.skew)

@@ -1,0 +1,82 @@
+"""Matrix layouts in memory and as shader source literals.
+
+camcal's matrices are math matrices for column vectors, clip = M @ [x, y, z, 1]
+(docs/conventions.md, "Matrix layout"). Renderers want them as:
+
+- ``"row_major"``: M's rows one after another (numpy's order; the printed form);
+- ``"column_major"``: M's columns one after another — what ``glUniformMatrix4fv(…,
+  GL_FALSE, …)``, WebGL, three.js ``Matrix4.fromArray``, GLSL/WGSL uniform buffers expect;
+- ``"row_vector"``: the transposed matrix Mᵀ for row vectors, v' = v · Mᵀ
+  (DirectXMath, HLSL ``mul(v, M)``); its row-major memory equals M's column-major memory.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ._checks import check_choice
+from .errors import CamcalError
+
+__all__ = ["LAYOUTS", "LANGUAGES", "flatten", "matrix_for_layout", "shader_literal"]
+
+LAYOUTS: tuple[str, ...] = ("row_major", "column_major", "row_vector")
+LANGUAGES: tuple[str, ...] = ("glsl", "hlsl", "wgsl", "c")
+
+
+def _matrix(M: Any) -> np.ndarray:
+    host = np.asarray(M.detach().cpu() if hasattr(M, "detach") else M, dtype=np.float64)
+    if host.ndim < 2 or host.shape[-2:] != (4, 4):
+        raise CamcalError(f"M must have shape (*, 4, 4); got shape {host.shape}")
+    return host
+
+
+def matrix_for_layout(M: Any, layout: str = "row_major") -> np.ndarray:
+    """The math matrix a renderer of ``layout`` multiplies with: M, or Mᵀ for ``row_vector``."""
+    layout = check_choice(layout, "layout", LAYOUTS)
+    host = _matrix(M)
+    return np.swapaxes(host, -1, -2) if layout == "row_vector" else host
+
+
+def flatten(M: Any, layout: str = "row_major") -> np.ndarray:
+    """The 16 numbers of each ``(*, 4, 4)`` matrix in ``layout``'s memory order, ``(*, 16)``.
+
+    >>> M = np.arange(16.0).reshape(4, 4)
+    >>> flatten(M, "column_major")[:4]
+    array([ 0.,  4.,  8., 12.])
+    """
+    layout = check_choice(layout, "layout", LAYOUTS)
+    host = _matrix(M)
+    ordered = host if layout == "row_major" else np.swapaxes(host, -1, -2)
+    return ordered.reshape(*host.shape[:-2], 16)
+
+
+def _float32(value: float) -> str:
+    return np.format_float_positional(np.float32(value), unique=True, trim="0")
+
+
+def shader_literal(M: Any, language: str, layout: str = "row_major") -> str:
+    """Source text of one 4x4 matrix as a float32 literal in ``language``.
+
+    The literal denotes M for column vectors — GLSL/WGSL ``M * v``, HLSL ``mul(M, v)`` — or,
+    with ``layout="row_vector"``, Mᵀ for ``v * M`` / ``mul(v, M)``. GLSL ``mat4`` and WGSL
+    ``mat4x4<f32>`` take their arguments column by column, HLSL ``float4x4`` row by row; the
+    C array holds the memory order of ``layout`` (column_major for OpenGL/WebGPU uploads).
+    Numbers are the shortest decimals that round-trip in float32.
+
+    >>> print(shader_literal(np.eye(4), "glsl"))
+    mat4(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    """
+    language = check_choice(language, "language", LANGUAGES)
+    host = _matrix(M)
+    if host.ndim != 2:
+        raise CamcalError(f"shader_literal takes one matrix; got shape {host.shape}")
+    target = matrix_for_layout(host, layout)
+    if language in ("glsl", "wgsl"):
+        numbers = ", ".join(_float32(v) for v in target.T.reshape(16))
+        return f"mat4({numbers})" if language == "glsl" else f"mat4x4<f32>({numbers})"
+    if language == "hlsl":
+        return f"float4x4({', '.join(_float32(v) for v in target.reshape(16))})"
+    memory = flatten(host, check_choice(layout, "layout", LAYOUTS))
+    return "{" + ", ".join(_float32(v) + "f" for v in memory) + "}"

@@ -1,0 +1,147 @@
+"""Pinhole intrinsics ⇄ render projection matrices and glFrustum arguments.
+
+The defining identity (docs/conventions.md, "The mapping"): for every point (x, y, z) of
+the OpenCV camera frame with near < z < far, the window coordinates of P @ [x, -y, -z, 1]
+(OpenGL eye space) are the pixel (u, v) of K @ [x, y, z]: NDC x = 2 (u + 1/2 - o)/W - 1 and
+NDC y = 1 - 2 (v + 1/2 - o)/H, where o is the pixel convention's offset (0 for "opencv",
+1/2 for "corner"). With p_x = c_x + 1/2 - o, the principal point measured from the image's
+left edge (likewise p_y from its top edge)::
+
+    m00 = 2 f_x / W    m01 = -2 s / W    m02 = (W - 2 p_x) / W
+    m11 = 2 f_y / H    m12 = (2 p_y - H) / H
+
+which is glFrustum with l = -n p_x / f_x, r = n (W - p_x) / f_x, b = -n (H - p_y) / f_y,
+t = n p_y / f_y. For ``api="opengl"`` the near and far clip planes correspond to NDC z of
+-1 and +1 respectively (OpenGL clip volume definition).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ._backend import Array, as_python, coerce
+from ._checks import check_rule
+from ._perspective import PerspectiveTerms, check_near_far, perspective_matrix, perspective_terms
+from .conventions import ClipSpace, clip_space
+from .frustum import Frustum
+from .intrinsics import Intrinsics, pixel_centre_offset
+
+__all__ = [
+    "frustum_from_intrinsics",
+    "intrinsics_from_frustum",
+    "intrinsics_from_projection",
+    "projection_from_intrinsics",
+]
+
+
+def _edges(K: Intrinsics, pixel_convention: str) -> tuple[Any, list[Array]]:
+    """``xp, [fx, fy, px, py, width, height, skew]`` with the principal point from the edges."""
+    offset = 0.5 - pixel_centre_offset(pixel_convention)
+    xp, (fx, fy, cx, cy, w, h, s) = coerce(
+        [K.fx, K.fy, K.cx, K.cy, K.width, K.height, K.skew], ["fx", "fy", "cx", "cy", "width", "height", "skew"]
+    )
+    return xp, [fx, fy, cx + offset, cy + offset, w, h, s]
+
+
+def projection_from_intrinsics(
+    K: Intrinsics, near: Any, far: Any, pixel_convention: str = "opencv", api: str | ClipSpace = "opengl"
+) -> Array:
+    """The render projection matrix of camera ``K``, shape ``(*batch, 4, 4)``.
+
+    clip = P @ [x, y, z, 1] for eye-space points of ``api``'s clip space (OpenGL: x right,
+    y up, looking down -z); rows are given in the module docstring, depth row as in
+    :meth:`Frustum.matrix`. ``near``, ``far``: positive distances, 0 < near < far <= inf.
+    Unlike a frustum, the matrix expresses skew. For ``api="opengl"`` the near and far clip
+    planes correspond to NDC z of -1 and +1 respectively (OpenGL clip volume definition).
+
+    >>> K = Intrinsics(fx=100.0, fy=100.0, cx=49.5, cy=49.5, width=100, height=100)
+    >>> projection_from_intrinsics(K, near=1.0, far=3.0)
+    array([[ 2.,  0.,  0.,  0.],
+           [ 0.,  2.,  0.,  0.],
+           [ 0.,  0., -2., -3.],
+           [ 0.,  0., -1.,  0.]])
+    """
+    xp, (fx, fy, px, py, w, h, s, n, f) = coerce(
+        [*_edges(K, pixel_convention)[1], near, far],
+        ["fx", "fy", "px", "py", "width", "height", "skew", "near", "far"],
+    )
+    check_near_far(xp, n, f)
+    terms = PerspectiveTerms(
+        m00=2 * fx / w, m01=-2 * s / w, m02=(w - 2 * px) / w, m11=2 * fy / h, m12=(2 * py - h) / h, near=n, far=f
+    )
+    return perspective_matrix(xp, terms, clip_space(api))
+
+
+def intrinsics_from_projection(
+    P: Array, width: Any, height: Any, pixel_convention: str = "opencv", api: str | ClipSpace = "opengl"
+) -> tuple[Intrinsics, Array, Array]:
+    """``(K, near, far)`` of a render projection matrix ``P`` ``(*, 4, 4)`` for a
+    ``width`` x ``height`` image: the inverse of :func:`projection_from_intrinsics`.
+
+    f_x = m00 W/2, s = -m01 W/2, c_x = W (1 - m02)/2 - 1/2 + o, f_y = m11 H/2,
+    c_y = H (1 + m12)/2 - 1/2 + o; near and far from the depth row [A, B]:
+    1/n = (z_n - hA)/B and 1/f = (z_f - hA)/B, where z_n, z_f are the NDC depths of the planes
+    and h the handedness sign (far = inf where 1/f = 0). ``P`` may carry any non-zero
+    homogeneous scale. Raises :class:`CamcalError` for a matrix not of this form: non-zero
+    entries that no pinhole camera produces, a wrong bottom row, non-positive focal terms,
+    near/far not positive and ordered. The far plane's relative error is about
+    eps · far/near (it sits in 1 - n/f); reversed-Z matrices recover it to a few ulp.
+
+    >>> P = projection_from_intrinsics(Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480), 0.1, 10.0)
+    >>> K, near, far = intrinsics_from_projection(P, 640, 480)
+    >>> K.fx, K.cx, round(near, 12), round(far, 9)
+    (500.0, 319.5, 0.1, 10.0)
+    """
+    xp, t = perspective_terms(P, clip_space(api))
+    _, (w, h, _) = coerce([width, height, t.m00], ["width", "height", "P"])
+    offset = 0.5 - pixel_centre_offset(pixel_convention)
+    K = Intrinsics(
+        fx=t.m00 * w / 2, fy=t.m11 * h / 2, cx=w * (1 - t.m02) / 2 - offset, cy=h * (1 + t.m12) / 2 - offset,
+        width=width, height=height, skew=0.0 - t.m01 * w / 2,
+    )
+    return K, as_python(t.near), as_python(t.far)
+
+
+def frustum_from_intrinsics(
+    K: Intrinsics, near: Any, far: Any, pixel_convention: str = "opencv"
+) -> Frustum:
+    """The glFrustum arguments that image camera ``K`` exactly (OpenGL conventions).
+
+    l = -n p_x/f_x, r = n (W - p_x)/f_x, b = -n (H - p_y)/f_y, t = n p_y/f_y with
+    p_x = c_x + 1/2 - o, p_y = c_y + 1/2 - o (o: the pixel convention's offset). A skewed
+    camera has no frustum: :class:`CamcalError` (use :func:`projection_from_intrinsics`).
+
+    >>> f = frustum_from_intrinsics(Intrinsics(100.0, 100.0, 49.5, 49.5, 100, 100), 1.0, 3.0)
+    >>> f.left, f.right, f.bottom, f.top
+    (-0.5, 0.5, -0.5, 0.5)
+    """
+    xp, (fx, fy, px, py, w, h, s, n, f) = coerce(
+        [*_edges(K, pixel_convention)[1], near, far],
+        ["fx", "fy", "px", "py", "width", "height", "skew", "near", "far"],
+    )
+    check_rule(xp, s == 0, s, "skew", "be zero for a frustum: glFrustum cannot express skew "
+               "(use projection_from_intrinsics for a skewed camera)")
+    return Frustum(left=-n * px / fx, right=n * (w - px) / fx, bottom=-n * (h - py) / fy, top=n * py / fy,
+                   near=as_python(n), far=as_python(f))
+
+
+def intrinsics_from_frustum(
+    frustum: Frustum, width: Any, height: Any, pixel_convention: str = "opencv"
+) -> Intrinsics:
+    """The camera whose ``width`` x ``height`` image glFrustum ``frustum`` renders exactly.
+
+    f_x = n W/(r - l), c_x = -l W/(r - l) - 1/2 + o, f_y = n H/(t - b),
+    c_y = t H/(t - b) - 1/2 + o; needs r > l and t > b (a mirrored frustum has no camera).
+
+    >>> intrinsics_from_frustum(Frustum(-0.5, 0.5, -0.5, 0.5, 1.0, 3.0), 100, 100).cx
+    49.5
+    """
+    xp, (l, r, b, t, n, w, h) = coerce(
+        [frustum.left, frustum.right, frustum.bottom, frustum.top, frustum.near, width, height],
+        ["left", "right", "bottom", "top", "near", "width", "height"],
+    )
+    check_rule(xp, r > l, xp.broadcast_arrays(r, l)[0], "right", "be greater than left for a camera")
+    check_rule(xp, t > b, xp.broadcast_arrays(t, b)[0], "top", "be greater than bottom for a camera")
+    offset = 0.5 - pixel_centre_offset(pixel_convention)
+    return Intrinsics(fx=n * w / (r - l), fy=n * h / (t - b), cx=-l * w / (r - l) - offset,
+                      cy=t * h / (t - b) - offset, width=width, height=height)

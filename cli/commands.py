@@ -1,0 +1,13 @@
+"""The subcommands, in the order ``camcal --help`` lists them; each module has
+``register(subparsers)`` and ``run(args) -> int``."""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+from . import from_gl_cmd, to_gl_cmd, verify_cmd
+
+
+def modules() -> list[ModuleType]:
+    """The subcommand modules."""
+    return [to_gl_cmd, from_gl_cmd, verify_cmd]

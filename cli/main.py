@@ -1,0 +1,67 @@
+"""The ``camcal`` command: parse, call the library, format. ``main(argv) -> int``.
+
+Exit status: 0 success, 1 a verification that failed, 2 invalid input (one line
+``camcal: error: ...`` on stderr, nothing on stdout).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from camcal.errors import CamcalError
+
+from . import commands
+
+CONVENTIONS = (
+    "Pixels: OpenCV convention by default ((0, 0) is the centre of the top-left pixel; "
+    "--pixel-convention corner for COLMAP/NeRF/pyrender). Matrices: clip = M · [x, y, z, 1] in "
+    "the API's eye space (OpenGL: x right, y up, looking down -z), printed row-major."
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors become :class:`CamcalError` (one stderr line)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        command = self.prog.removeprefix("camcal").strip()
+        raise CamcalError(f"{command}: {message}" if command else message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full ``camcal`` parser with every subcommand registered."""
+    parser = _Parser(
+        prog="camcal",
+        description="Camera calibration ⇄ render projection matrices (OpenGL, Vulkan, Direct3D, Metal, WebGPU). "
+        + CONVENTIONS,
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    subparsers.required = True
+    for module in commands.modules():
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``camcal`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.run(args))
+    except CamcalError as error:
+        print(f"camcal: error: {_one_line(str(error))}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 0
+    except KeyboardInterrupt:
+        print("camcal: error: interrupted", file=sys.stderr)
+        return 130
+
+
+def _one_line(message: str) -> str:
+    return " ".join(message.split())
+
+
+def entry_point() -> None:
+    """Console-script entry: ``sys.exit(main())``."""
+    sys.exit(main())

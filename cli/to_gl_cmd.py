@@ -1,0 +1,96 @@
+"""``camcal to-gl``: intrinsics (+ near/far) → projection matrix and glFrustum arguments."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import camcal
+from camcal.layout import LANGUAGES, LAYOUTS, flatten, matrix_for_layout, shader_literal
+
+from . import options, output
+
+FORMATS = ("text", "json", *LANGUAGES)
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "to-gl", help="intrinsics → projection matrix",
+        description="Intrinsics → render projection matrix (and glFrustum arguments). " + _conventions_note(),
+    )
+    options.add_camera(parser)
+    options.add_clip_space(parser)
+    parser.add_argument("--layout", default="row_major", choices=LAYOUTS,
+                        help="row_major (math layout, default), column_major (glUniformMatrix4fv/WebGL "
+                        "memory order), row_vector (transposed, for HLSL mul(v, M) / DirectXMath)")
+    parser.add_argument("--format", default="text", choices=FORMATS, help="output format (default text)")
+    parser.add_argument("--json", action="store_true", help="the same as --format json")
+    parser.set_defaults(run=run)
+
+
+def _conventions_note() -> str:
+    return ("Matrices act on column vectors, clip = M · [x, y, z, 1], in the API's eye space "
+            "(OpenGL: x right, y up, looking down -z); pixels in OpenCV convention unless --pixel-convention corner.")
+
+
+def document(K: camcal.Intrinsics, near: float, far: float, pixel_convention: str,
+             space: camcal.ClipSpace, api: str, layout: str) -> dict[str, Any]:
+    """The ``to-gl --json`` document (keys documented in the README)."""
+    M = camcal.projection_from_intrinsics(K, near, far, pixel_convention, api=space)
+    frustum = None
+    if K.skew == 0:
+        f = camcal.frustum_from_intrinsics(K, near, far, pixel_convention)
+        frustum = {k: output.number(getattr(f, k)) for k in ("left", "right", "bottom", "top", "near", "far")}
+    return {
+        "matrix": output.rows(M),
+        "column_major": [float(v) for v in flatten(M, "column_major")],
+        "layout": layout,
+        "layout_matrix": output.rows(matrix_for_layout(M, layout)),
+        "memory": [float(v) for v in flatten(M, layout)],
+        "frustum": frustum,
+        "intrinsics": {"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy, "skew": K.skew,
+                       "width": K.width, "height": K.height},
+        "near": output.number(near),
+        "far": output.number(far),
+        "pixel_convention": pixel_convention,
+        "api": api,
+        "clip_space": {"depth_range": space.depth_range, "reversed_z": space.reversed_z, "ndc_y": space.ndc_y,
+                       "handedness": space.handedness, "framebuffer_origin": space.framebuffer_origin,
+                       "name": space.name},
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    K = options.camera(args)
+    space = options.clip_space(args)
+    fmt = "json" if args.json else args.format
+    doc = document(K, args.near, args.far, args.pixel_convention, space, args.api, args.layout)
+    if fmt == "json":
+        print(output.dumps(doc))
+    elif fmt in LANGUAGES:
+        print(shader_literal(doc["matrix"], fmt, args.layout))
+    else:
+        print(text(doc))
+    return 0
+
+
+def text(doc: dict[str, Any]) -> str:
+    """The readable form of a ``to-gl`` document."""
+    cs = doc["clip_space"]
+    lines = [
+        f"{doc['api']} projection ({cs['name']}: NDC depth {cs['depth_range']}"
+        f"{', reversed' if cs['reversed_z'] else ''}, NDC y {cs['ndc_y']}, {cs['handedness']}-handed eye space), "
+        f"pixel convention {doc['pixel_convention']}",
+        "matrix (row-major; clip = M · [x, y, z, 1]):",
+        output.matrix_text(doc["matrix"]),
+    ]
+    if doc["layout"] == "row_vector":
+        lines += ["row-vector form (v · Mᵀ, HLSL mul(v, M)):", output.matrix_text(doc["layout_matrix"])]
+    lines.append(f"{doc['layout'].replace('_', '-')} memory order: " + ", ".join(repr(v) for v in doc["memory"]))
+    f = doc["frustum"]
+    if f is None:
+        lines.append("glFrustum: none (a skewed camera has no frustum; use the matrix)")
+    else:
+        args = ", ".join(output.plane(v if v is not None else float("inf")) for v in f.values())
+        lines.append(f"glFrustum({args})  # left, right, bottom, top, near, far")
+    return "\n".join(lines)
