@@ -21,7 +21,7 @@ from .projection import (
     intrinsics_from_projection,
     projection_from_intrinsics,
 )
-from .verify import Verification, synthetic_points, verify
+from .verification import Verification, synthetic_points, verify
 from .viewport import ndc_from_pixel, pixel_from_ndc
 
 __all__ = [

@@ -15,14 +15,15 @@ Nothing here imports torch: a torch tensor can only exist when torch is already 
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
 from .errors import CamcalError
 
-__all__ = ["Array", "as_python", "assemble", "coerce", "device_of", "epsilon", "first_failure", "is_torch", "namespace"]
+__all__ = ["Array", "as_python", "assemble", "coerce", "device_of", "epsilon", "first_failure", "in_blocks", "is_torch", "namespace"]
 
 Array = Any
 """A numpy array or a torch tensor (shapes are given as ``(*, ...)`` in docstrings)."""
@@ -61,7 +62,8 @@ def coerce(values: Sequence[object], names: Sequence[str]) -> tuple[Any, list[Ar
     (dtype('float32'), dtype('float32'))
     """
     xp = namespace(*values)
-    floats = [v.dtype for v in values if _is_float_array(v)]  # type: ignore[attr-defined]
+    floats = [v.dtype if is_torch(v) else xp.asarray(np.zeros((), v.dtype)).dtype  # type: ignore[attr-defined]
+              for v in values if _is_float_array(v)]
     dtype = xp.result_type(*floats) if floats else xp.float64
     device = next((v.device for v in values if is_torch(v)), None)  # type: ignore[attr-defined]
     arrays = []
@@ -96,6 +98,50 @@ def assemble(xp: Any, entries: dict[tuple[int, int], Array | float], size: tuple
     return out
 
 
+CHUNK = 1 << 13
+"""Cameras per block in :func:`in_blocks`: a block of matrices (1 MiB) stays in cache."""
+
+
+def in_blocks(fn: Callable[..., Any], arrays: Sequence[Array], tails: Sequence[int]) -> Any:
+    """``fn(*arrays)``, evaluated block by block along the flattened batch for large numpy
+    batches (the same result, without a pass over main memory per matrix entry).
+
+    ``tails[i]`` is the number of trailing non-batch axes of ``arrays[i]`` (2 for a matrix).
+    ``fn`` returns an array or a tuple of arrays whose leading axis is the batch. Arrays of
+    batch size one are passed whole; torch tensors are never split (one kernel per op suits
+    the GPU). A :class:`CamcalError` in a block is raised again from the whole batch, so its
+    message names the element's index in the whole batch.
+    """
+    if any(is_torch(a) for a in arrays):
+        return fn(*arrays)
+    batch = np.broadcast_shapes(*(a.shape[: a.ndim - t] for a, t in zip(arrays, tails, strict=True)))
+    count = math.prod(batch)
+    if count <= 2 * CHUNK:
+        return fn(*arrays)
+    flat = []
+    for a, t in zip(arrays, tails, strict=True):
+        if math.prod(a.shape[: a.ndim - t]) == 1:
+            flat.append(a.reshape(a.shape[a.ndim - t:]) if t else a.reshape(()))
+        else:
+            flat.append(np.broadcast_to(a, (*batch, *a.shape[a.ndim - t:])).reshape(count, *a.shape[a.ndim - t:]))
+    outputs: list[np.ndarray] = []
+    single = False
+    try:
+        for start in range(0, count, CHUNK):
+            part = [a[start:start + CHUNK] if a.ndim > t else a for a, t in zip(flat, tails, strict=True)]
+            result = fn(*part)
+            single = not isinstance(result, tuple)
+            results = (result,) if single else result
+            if not outputs:
+                outputs = [np.empty((count, *np.shape(r)[1:]), dtype=np.asarray(r).dtype) for r in results]
+            for out, r in zip(outputs, results, strict=True):
+                out[start:start + CHUNK] = r
+    except CamcalError:
+        return fn(*arrays)
+    shaped = [out.reshape(*batch, *out.shape[1:]) for out in outputs]
+    return shaped[0] if single else tuple(shaped)
+
+
 def device_of(array: Array) -> Any:
     """The device of ``array`` (``"cpu"`` for numpy)."""
     from array_api_compat import device
@@ -104,7 +150,10 @@ def device_of(array: Array) -> Any:
 
 
 def first_failure(xp: Any, bad: Array, value: Array, name: str) -> str:
-    """``"name[i, j] = v"`` for the first ``True`` of ``bad`` (``"name = v"`` for a scalar)."""
+    """``"name[i, j] = v"`` for the first ``True`` of ``bad`` (``"name = v"`` for a scalar).
+
+    A ``{}`` in ``name`` marks where the batch index goes: ``"P{}[0, 3]"`` → ``"P[7][0, 3]"``.
+    """
     shape = tuple(bad.shape)
     flat = xp.reshape(bad, (-1,))
     position = int(xp.nonzero(flat)[0][0])
@@ -112,7 +161,8 @@ def first_failure(xp: Any, bad: Array, value: Array, name: str) -> str:
     shown = xp.reshape(xp.broadcast_to(value, shape), (-1,))[position]
     shown = float(shown.item() if hasattr(shown, "item") else shown)
     where = f"[{', '.join(map(str, index))}]" if index else ""
-    return f"{name}{where} = {shown!r}"
+    label = name.format(where) if "{}" in name else name + where
+    return f"{label} = {shown!r}"
 
 
 def epsilon(xp: Any, array: Array) -> float:

@@ -22,7 +22,7 @@ def check_rule(xp: Any, ok: Array, value: Array, name: str, rule: str) -> None:
     camcal.errors.CamcalError: fx must be positive; got fx[1] = -2.0
     """
     if not bool(xp.all(ok)):
-        raise CamcalError(f"{name} must {rule}; got {first_failure(xp, ~ok, value, name)}")
+        raise CamcalError(f"{name.format('')} must {rule}; got {first_failure(xp, ~ok, value, name)}")
 
 
 def check_choice(value: object, name: str, choices: Sequence[str]) -> str:

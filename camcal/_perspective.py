@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-from ._backend import Array, assemble, coerce, epsilon
+from ._backend import Array, assemble, coerce, device_of, epsilon
 from ._checks import check_rule
 from .conventions import ClipSpace
 from .errors import CamcalError
@@ -88,6 +88,8 @@ def perspective_matrix(xp: Any, terms: PerspectiveTerms, space: ClipSpace) -> Ar
 
 
 _ZEROS = ((0, 3), (1, 0), (1, 3), (2, 0), (2, 1), (3, 0), (3, 1), (3, 3))
+_SUMS = [[1.0, 1.0 if (k // 4, k % 4) in _ZEROS else 0.0] for k in range(16)]
+_USED_FLAT = [0, 1, 2, 5, 6, 10, 11]  # m00 m01 m02 m11 m12 A B
 
 
 def perspective_terms(
@@ -96,47 +98,55 @@ def perspective_terms(
     """Recover :class:`PerspectiveTerms` from a ``(*, 4, 4)`` matrix built for ``space``.
 
     ``P`` may carry any non-zero homogeneous scale. Entries that no perspective camera
-    produces must vanish (to 64 ulp of the matrix's largest entry); the focal terms must be
+    produces must vanish (to 64 ulp of the sum of its entries' magnitudes); the focal terms must be
     positive (non-zero with ``mirrored_ok``, as glFrustum allows l > r or b > t) and the
     planes must satisfy 0 < near < far <= inf. Returns ``(xp, terms)``.
     """
     xp, (P,) = coerce([P], [name])
     if P.ndim < 2 or tuple(P.shape[-2:]) != (4, 4):
         raise CamcalError(f"{name} must have shape (*, 4, 4); got shape {tuple(P.shape)}")
-    check_rule(xp, xp.isfinite(P), P, name, "have finite entries")
     h = _handedness_sign(space)
-    scale = P[..., 3, 2] * h
-    check_rule(xp, scale != 0, P[..., 3, 2], f"{name}[3, 2]",
+    flat = xp.reshape(P, (*P.shape[:-2], 16))
+    # one matrix product gives, per matrix, the sum of all |entries| (finite iff every entry
+    # is) and the sum of the |entries| that must vanish; exact per-entry tests, which name
+    # the entry, run only when these bounds fail
+    sums = xp.matmul(xp.abs(flat), xp.asarray(_SUMS, dtype=flat.dtype, device=device_of(flat)))
+    total, structural = sums[..., 0], sums[..., 1]
+    if not bool(xp.all(xp.isfinite(total))):
+        check_rule(xp, xp.isfinite(P), P, name, "have finite entries")
+    scale = flat[..., 14] * h
+    check_rule(xp, scale != 0, P[..., 3, 2], f"{name}{{}}[3, 2]",
                "be non-zero in a perspective matrix (a zero there is an orthographic matrix)")
-    Q = P / scale[..., None, None]
-    tolerance = 64 * epsilon(xp, Q)
-    largest = xp.max(xp.max(xp.abs(Q), axis=-1), axis=-1)
-    for i, j in _ZEROS:
-        entry = Q[..., i, j]
-        check_rule(xp, xp.abs(entry) <= tolerance * largest, entry, f"{name}[{i}, {j}]",
-                   f"be zero in a perspective projection of this form (after scaling {name}[3, 2] to {h:+.0f})")
+    allowed = 64 * epsilon(xp, P) * total  # "zero": within 64 ulp of the sum of all |entries|
+    if not bool(xp.all(structural <= allowed)):
+        for i, j in _ZEROS:
+            entry = P[..., i, j]
+            check_rule(xp, xp.abs(entry) <= allowed, entry / scale, f"{name}{{}}[{i}, {j}]",
+                       f"be zero in a perspective projection of this form (after scaling {name}[3, 2] to {h:+.0f})")
+    Q00, Q01, Q02, Q11, Q12, Q22, Q23 = (flat[..., k] / scale for k in _USED_FLAT)
     y = 1.0 if space.ndc_y == "up" else -1.0
-    m00, m01, m02 = Q[..., 0, 0], Q[..., 0, 1], -h * Q[..., 0, 2]
-    m11, m12 = y * Q[..., 1, 1], -h * y * Q[..., 1, 2]
+    m00, m01, m02 = Q00, Q01, -h * Q02
+    m11, m12 = y * Q11, -h * y * Q12
     if mirrored_ok:
-        check_rule(xp, m00 != 0, Q[..., 0, 0], f"{name}[0, 0]", "be non-zero (left == right)")
-        check_rule(xp, m11 != 0, Q[..., 1, 1], f"{name}[1, 1]", "be non-zero (bottom == top)")
+        check_rule(xp, m00 != 0, Q00, f"{name}{{}}[0, 0]", "be non-zero (left == right)")
+        check_rule(xp, m11 != 0, Q11, f"{name}{{}}[1, 1]", "be non-zero (bottom == top)")
     else:
-        check_rule(xp, m00 > 0, Q[..., 0, 0], f"{name}[0, 0]", "be positive (a mirrored x axis is no pinhole camera)")
+        check_rule(xp, m00 > 0, Q00, f"{name}{{}}[0, 0]", f"be positive (a mirrored x axis is no pinhole camera; after scaling {name}[3, 2] to {h:+.0f} "
+                   "for this handedness, a negative value also means the matrix has the other handedness)")
         flip_hint = "down" if space.ndc_y == "up" else "up"
-        check_rule(xp, m11 > 0, Q[..., 1, 1], f"{name}[1, 1]",
+        check_rule(xp, m11 > 0, Q11, f"{name}{{}}[1, 1]",
                    f"be {'positive' if y > 0 else 'negative'} for NDC y {space.ndc_y} "
                    f"(a matrix with the other sign was built for ndc_y='{flip_hint}')")
     z_near, z_far = space.ndc_depth_near_far
-    a, b = h * Q[..., 2, 2], Q[..., 2, 3]
-    check_rule(xp, b != 0, b, f"{name}[2, 3]", "be non-zero (near and far planes are not recoverable)")
+    a, b = h * Q22, Q23
+    check_rule(xp, b != 0, b, f"{name}{{}}[2, 3]", "be non-zero (near and far planes are not recoverable)")
     inverse_near = (z_near - a) / b
     inverse_far = (z_far - a) / b
     check_rule(xp, inverse_near > 0, reciprocal(xp, inverse_near), "near",
                f"be positive (recovered from {name}[2, 2] and {name}[2, 3] for depth range "
                f"{space.depth_range}{', reversed' if space.reversed_z else ''})")
     # 1/far may land a few ulp below zero for an infinite or enormous far plane
-    slack = tolerance * (xp.abs(a) + abs(z_far)) / xp.abs(b)
+    slack = 64 * epsilon(xp, P) * (xp.abs(a) + abs(z_far)) / xp.abs(b)
     check_rule(xp, (inverse_far >= -slack) & (inverse_far < inverse_near), reciprocal(xp, inverse_far), "far",
                f"be greater than near (recovered from {name}[2, 2] and {name}[2, 3])")
     near = 1 / inverse_near

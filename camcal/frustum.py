@@ -159,7 +159,7 @@ class Frustum(_Volume):
         """
         xp, terms = perspective_terms(P, clip_space(api), mirrored_ok=True)
         tolerance = 64 * epsilon(xp, terms.m00)
-        check_rule(xp, xp.abs(terms.m01) <= tolerance * xp.abs(terms.m00), terms.m01, "P[0, 1]",
+        check_rule(xp, xp.abs(terms.m01) <= tolerance * xp.abs(terms.m00), terms.m01, "P{}[0, 1]",
                    "be zero: glFrustum cannot express skew (use the projection matrix instead)")
         n = terms.near
         return cls(left=n * (terms.m02 - 1) / terms.m00, right=n * (terms.m02 + 1) / terms.m00,
@@ -231,18 +231,18 @@ class Ortho(_Volume):
             raise CamcalError(f"M must have shape (*, 4, 4); got shape {tuple(M.shape)}")
         check_rule(xp, xp.isfinite(M), M, "M", "have finite entries")
         scale = M[..., 3, 3]
-        check_rule(xp, scale != 0, scale, "M[3, 3]", "be non-zero in an orthographic matrix")
+        check_rule(xp, scale != 0, scale, "M{}[3, 3]", "be non-zero in an orthographic matrix")
         Q = M / scale[..., None, None]
         tolerance = 64 * epsilon(xp, Q)
         largest = xp.max(xp.max(xp.abs(Q), axis=-1), axis=-1)
         for i, j in ((0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (3, 0), (3, 1), (3, 2)):
             entry = Q[..., i, j]
-            check_rule(xp, xp.abs(entry) <= tolerance * largest, entry, f"M[{i}, {j}]",
+            check_rule(xp, xp.abs(entry) <= tolerance * largest, entry, f"M{{}}[{i}, {j}]",
                        "be zero in an orthographic projection")
         h = -1.0 if space.handedness == "right" else 1.0
         y = 1.0 if space.ndc_y == "up" else -1.0
         for (i, j), what in (((0, 0), "left == right"), ((1, 1), "bottom == top"), ((2, 2), "near == far")):
-            check_rule(xp, Q[..., i, j] != 0, Q[..., i, j], f"M[{i}, {j}]", f"be non-zero ({what})")
+            check_rule(xp, Q[..., i, j] != 0, Q[..., i, j], f"M{{}}[{i}, {j}]", f"be non-zero ({what})")
         a, c = Q[..., 0, 0], Q[..., 0, 3]
         d, e = y * Q[..., 1, 1], y * Q[..., 1, 3]
         g, k = h * Q[..., 2, 2], Q[..., 2, 3]

@@ -125,11 +125,11 @@ class Intrinsics:
         if K.ndim < 2 or tuple(K.shape[-2:]) != (3, 3):
             raise CamcalError(f"K must have shape (*, 3, 3); got shape {tuple(K.shape)}")
         scale = K[..., 2, 2]
-        check_rule(xp, xp.isfinite(scale) & (scale != 0), scale, "K[2, 2]", "be finite and non-zero")
+        check_rule(xp, xp.isfinite(scale) & (scale != 0), scale, "K{}[2, 2]", "be finite and non-zero")
         K = K / scale[..., None, None]
         for (i, j) in ((1, 0), (2, 0), (2, 1)):
             entry = K[..., i, j]
-            check_rule(xp, entry == 0, entry, f"K[{i}, {j}]", "be zero in a pinhole camera matrix")
+            check_rule(xp, entry == 0, entry, f"K{{}}[{i}, {j}]", "be zero in a pinhole camera matrix")
         return cls(fx=K[..., 0, 0], fy=K[..., 1, 1], cx=K[..., 0, 2], cy=K[..., 1, 2],
                    width=width, height=height, skew=K[..., 0, 1])
 

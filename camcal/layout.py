@@ -33,7 +33,11 @@ def _matrix(M: Any) -> np.ndarray:
 
 
 def matrix_for_layout(M: Any, layout: str = "row_major") -> np.ndarray:
-    """The math matrix a renderer of ``layout`` multiplies with: M, or Mᵀ for ``row_vector``."""
+    """The math matrix a renderer of ``layout`` multiplies with: M, or Mᵀ for ``row_vector``.
+
+    >>> matrix_for_layout(np.arange(16.0).reshape(4, 4), "row_vector")[0]
+    array([ 0.,  4.,  8., 12.])
+    """
     layout = check_choice(layout, "layout", LAYOUTS)
     host = _matrix(M)
     return np.swapaxes(host, -1, -2) if layout == "row_vector" else host

@@ -19,11 +19,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from ._backend import Array, as_python, coerce
+from ._backend import Array, as_python, coerce, in_blocks
 from ._checks import check_rule
 from ._perspective import PerspectiveTerms, check_near_far, perspective_matrix, perspective_terms
 from .conventions import ClipSpace, clip_space
 from .frustum import Frustum
+from .errors import CamcalError
 from .intrinsics import Intrinsics, pixel_centre_offset
 
 __all__ = [
@@ -61,15 +62,19 @@ def projection_from_intrinsics(
            [ 0.,  0., -2., -3.],
            [ 0.,  0., -1.,  0.]])
     """
-    xp, (fx, fy, px, py, w, h, s, n, f) = coerce(
+    space = clip_space(api)
+    xp, arrays = coerce(
         [*_edges(K, pixel_convention)[1], near, far],
         ["fx", "fy", "px", "py", "width", "height", "skew", "near", "far"],
     )
-    check_near_far(xp, n, f)
-    terms = PerspectiveTerms(
-        m00=2 * fx / w, m01=-2 * s / w, m02=(w - 2 * px) / w, m11=2 * fy / h, m12=(2 * py - h) / h, near=n, far=f
-    )
-    return perspective_matrix(xp, terms, clip_space(api))
+
+    def block(fx: Array, fy: Array, px: Array, py: Array, w: Array, h: Array, s: Array, n: Array, f: Array) -> Array:
+        check_near_far(xp, n, f)
+        terms = PerspectiveTerms(m00=2 * fx / w, m01=(0.0 - 2 * s) / w, m02=(w - 2 * px) / w,
+                                 m11=2 * fy / h, m12=(2 * py - h) / h, near=n, far=f)
+        return perspective_matrix(xp, terms, space)
+
+    return in_blocks(block, arrays, tails=[0] * len(arrays))
 
 
 def intrinsics_from_projection(
@@ -92,14 +97,20 @@ def intrinsics_from_projection(
     >>> K.fx, K.cx, round(near, 12), round(far, 9)
     (500.0, 319.5, 0.1, 10.0)
     """
-    xp, t = perspective_terms(P, clip_space(api))
-    _, (w, h, _) = coerce([width, height, t.m00], ["width", "height", "P"])
+    space = clip_space(api)
     offset = 0.5 - pixel_centre_offset(pixel_convention)
-    K = Intrinsics(
-        fx=t.m00 * w / 2, fy=t.m11 * h / 2, cx=w * (1 - t.m02) / 2 - offset, cy=h * (1 + t.m12) / 2 - offset,
-        width=width, height=height, skew=0.0 - t.m01 * w / 2,
-    )
-    return K, as_python(t.near), as_python(t.far)
+    _, (P, w, h) = coerce([P, width, height], ["P", "width", "height"])
+    if P.ndim < 2 or tuple(P.shape[-2:]) != (4, 4):
+        raise CamcalError(f"P must have shape (*, 4, 4); got shape {tuple(P.shape)}")
+
+    def block(P: Array, w: Array, h: Array) -> tuple[Array, ...]:
+        _, t = perspective_terms(P, space)
+        return (t.m00 * w / 2, t.m11 * h / 2, w * (1 - t.m02) / 2 - offset, h * (1 + t.m12) / 2 - offset,
+                0.0 - t.m01 * w / 2, t.near, t.far)
+
+    fx, fy, cx, cy, skew, near, far = in_blocks(block, [P, w, h], tails=[2, 0, 0])
+    K = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew)
+    return K, as_python(near), as_python(far)
 
 
 def frustum_from_intrinsics(
