@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from camcal.verify import verify
+from camcal.verification import verify
 
 from . import options, output
 
