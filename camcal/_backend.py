@@ -36,13 +36,15 @@ def is_torch(value: object) -> bool:
 
 
 def namespace(*values: object) -> Any:
-    """The array-API namespace for ``values``: torch's when any is a tensor, else numpy's."""
-    from array_api_compat import array_namespace
-
+    """The array-API namespace for ``values``: array-api-compat's torch namespace when any
+    is a tensor, else numpy itself (numpy >= 2 implements the standard; its compat wrapper
+    would cost the CLI tens of milliseconds of imports)."""
     tensors = [v for v in values if is_torch(v)]
     if tensors:
+        from array_api_compat import array_namespace
+
         return array_namespace(*tensors)
-    return array_namespace(np.empty(0))
+    return np
 
 
 def _is_float_array(value: object) -> bool:
@@ -144,9 +146,7 @@ def in_blocks(fn: Callable[..., Any], arrays: Sequence[Array], tails: Sequence[i
 
 def device_of(array: Array) -> Any:
     """The device of ``array`` (``"cpu"`` for numpy)."""
-    from array_api_compat import device
-
-    return device(array)
+    return array.device
 
 
 def first_failure(xp: Any, bad: Array, value: Array, name: str) -> str:
