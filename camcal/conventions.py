@@ -13,7 +13,7 @@ from typing import Literal
 from ._checks import check_choice
 from .errors import CamcalError
 
-__all__ = ["API_PRESETS", "ClipSpace", "clip_space"]
+__all__ = ["API_PRESETS", "ClipSpace", "clip_space", "detect_clip_space"]
 
 DepthRange = Literal["negative_one_to_one", "zero_to_one"]
 NdcY = Literal["up", "down"]
@@ -113,3 +113,42 @@ def clip_space(
         "framebuffer_origin": framebuffer_origin,
     }
     return replace(base, **{k: v for k, v in overrides.items() if v is not None})
+
+
+def detect_clip_space(P: object, depth_range: str, framebuffer_origin: str | None = None) -> ClipSpace:
+    """The :class:`ClipSpace` a single perspective matrix ``P`` (4, 4) was built for.
+
+    Told apart from the matrix alone (given w > 0 in front of the camera and f_x, f_y > 0):
+    the handedness (sign of P[3, 2]), NDC y up or down (sign of P[1, 1] relative to it) and
+    forward or reversed depth (sign of P[2, 3] relative to it). The depth range cannot be:
+    every [-1, 1] matrix is also a valid [0, 1] matrix with another near plane, so it must be
+    given. ``framebuffer_origin`` does not change a matrix; by default it is bottom-left for
+    NDC y up with the [-1, 1] range (OpenGL) and top-left otherwise.
+
+    >>> import camcal
+    >>> K = camcal.Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)
+    >>> P = camcal.projection_from_intrinsics(K, 0.1, 10.0, api=clip_space("vulkan", reversed_z=True))
+    >>> detect_clip_space(P, "zero_to_one").name
+    'RH_ZO_reversed_ydown'
+    """
+    import numpy as np
+
+    M = np.asarray(P.detach().cpu() if hasattr(P, "detach") else P, dtype=np.float64)
+    if M.shape != (4, 4):
+        raise CamcalError(f"P must be one 4x4 matrix; got shape {M.shape}")
+    if not np.all(np.isfinite(M)):
+        raise CamcalError("P must have finite entries")
+    w = M[3, 2]
+    if w == 0:
+        raise CamcalError("P[3, 2] must be non-zero in a perspective matrix (a zero there is an orthographic matrix)")
+    if M[0, 0] == 0 or M[1, 1] == 0 or M[2, 3] == 0:
+        raise CamcalError("P[0, 0], P[1, 1] and P[2, 3] must be non-zero in a perspective matrix")
+    # scale so that w = +distance: the sign of P[0, 0] then fixes the overall sign
+    scale = 1.0 if M[0, 0] > 0 else -1.0
+    handedness = "right" if scale * w < 0 else "left"
+    ndc_y = "up" if scale * M[1, 1] > 0 else "down"
+    reversed_z = bool(scale * M[2, 3] > 0)
+    depth = check_choice(depth_range, "depth_range", DEPTH_RANGES)
+    if framebuffer_origin is None:
+        framebuffer_origin = "bottom_left" if (ndc_y == "up" and depth == "negative_one_to_one") else "top_left"
+    return ClipSpace(depth, reversed_z, ndc_y, handedness, framebuffer_origin)

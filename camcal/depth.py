@@ -15,11 +15,16 @@ from __future__ import annotations
 
 from typing import Any
 
-from ._backend import Array, as_python, coerce
+import numpy as np
+
+from ._backend import Array, as_python, coerce, device_of, is_torch
+from ._checks import check_choice
 from ._perspective import check_near_far
 from .conventions import ClipSpace, clip_space
 
 __all__ = [
+    "DEPTH_FORMATS",
+    "depth_resolution",
     "distance_from_depth_buffer",
     "distance_from_ndc_depth",
     "depth_buffer_from_distance",
@@ -91,3 +96,43 @@ def distance_from_depth_buffer(value: Any, near: Any, far: Any, api: str | ClipS
     space = clip_space(api)
     _, (w,) = coerce([value], ["value"])
     return distance_from_ndc_depth(_ndc_from_window(w, space), near, far, space)
+
+
+DEPTH_FORMATS: tuple[str, ...] = ("unorm16", "unorm24", "float32")
+
+
+def _buffer_step(xp: Any, w: Array, depth_format: str) -> Array:
+    """The spacing of representable depth-buffer values at ``w``."""
+    if depth_format == "float32":
+        w32 = np.asarray(w, dtype=np.float32) if not is_torch(w) else w.detach().cpu().numpy().astype(np.float32)
+        step = np.spacing(np.abs(w32)).astype(np.float64)
+        return xp.asarray(step, dtype=w.dtype, device=device_of(w)) if is_torch(w) else step
+    bits = 16 if depth_format == "unorm16" else 24
+    return xp.full(w.shape, 1.0 / (2**bits - 1), dtype=w.dtype, device=device_of(w))
+
+
+def depth_resolution(
+    distance: Any, near: Any, far: Any, depth_format: str = "unorm24", api: str | ClipSpace = "opengl"
+) -> Array:
+    """The smallest eye-distance difference the depth buffer resolves at ``distance``.
+
+    Δd = Δw / |dw/dd| with Δw the spacing of ``depth_format``'s values at w(d) (1/(2^N - 1)
+    for ``"unorm16"`` and ``"unorm24"``, the float32 spacing for ``"float32"``) and, from the
+    second seed's z-fighting formula z' = (f+n)/(f-n) + 2fn/(z(f-n)) generalised to every
+    clip space, dw/dd = s (z_f - z_n)/((1/n - 1/f) d²) with s = 1/2 for the [-1, 1] range and
+    1 for [0, 1]. Surfaces closer together than this z-fight. Reversed-Z with a float32
+    buffer keeps Δd/d nearly constant; a unorm buffer loses precision as d², reversed or not.
+    This is the buffer's own resolution; the rasterizer's float32 depth arithmetic adds a
+    few float32 ulps of w on top (measured on Mesa: 2 to 4).
+
+    >>> print(f"{depth_resolution(10.0, 0.1, 100.0, 'unorm24'):.3g} m")
+    5.95e-05 m
+    """
+    space = clip_space(api)
+    name = check_choice(depth_format, "depth_format", DEPTH_FORMATS)
+    xp, d, n, f = _planes(distance, near, far, "distance")
+    z_near, z_far = space.ndc_depth_near_far
+    scale = 0.5 if space.depth_range == "negative_one_to_one" else 1.0
+    slope = xp.abs(scale * (z_far - z_near) / ((1 / n - 1 / f) * d * d))
+    _, (w,) = coerce([depth_buffer_from_distance(d, n, f, space)], ["w"])
+    return as_python(_buffer_step(xp, w, name) / slope)

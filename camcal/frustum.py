@@ -7,7 +7,7 @@ default ``"opengl"``): with ``"opengl"`` the near and far clip planes correspond
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np

@@ -1,0 +1,43 @@
+"""Calibration file formats ⇄ :class:`Camera` records (OpenCV pixel convention).
+
+Formats (docs/formats.md): ``opencv`` (cv::FileStorage YAML/XML/JSON), ``ros``
+(CameraInfo YAML), ``colmap`` (cameras.txt, images.txt), ``nerf`` (transforms.json),
+``blender`` (camera parameters as JSON), ``kitti`` and ``middlebury`` (read only), and
+``camcal`` (camcal's own JSON).
+
+>>> import camcal.formats as formats
+>>> formats.FORMATS
+('opencv', 'ros', 'colmap', 'nerf', 'blender', 'kitti', 'middlebury', 'camcal')
+
+A file may hold several cameras: :func:`load_all` always returns a list, :func:`load`
+returns the single camera (or the one named ``name=``). Every reading problem raises
+:class:`camcal.CamcalError` naming the file, key or line, and the problem.
+
+cv2 and PyYAML are imported only by the functions that need them.
+"""
+
+from ._api import FORMATS, WRITABLE_FORMATS, detect_format, dumps, load, load_all, save
+from ._describe import describe
+from ._io import MAX_FILE_BYTES
+from ._record import DISTORTION_MODELS, Camera, Distortion, DistortionIgnoredWarning, warn_distortion_ignored
+from .blender import BlenderCamera, blender_from_intrinsics, intrinsics_from_blender
+
+__all__ = [
+    "DISTORTION_MODELS",
+    "FORMATS",
+    "MAX_FILE_BYTES",
+    "WRITABLE_FORMATS",
+    "BlenderCamera",
+    "Camera",
+    "Distortion",
+    "DistortionIgnoredWarning",
+    "blender_from_intrinsics",
+    "describe",
+    "detect_format",
+    "dumps",
+    "intrinsics_from_blender",
+    "load",
+    "load_all",
+    "save",
+    "warn_distortion_ignored",
+]

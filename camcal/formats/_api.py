@@ -1,0 +1,197 @@
+"""load / save / dumps over every format, with format detection."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from ..errors import CamcalError
+from . import blender, camcal_json, colmap, kitti, middlebury, nerf, opencv, ros
+from ._io import Source, read_text, write_atomic
+from ._record import Camera
+
+__all__ = ["FORMATS", "WRITABLE_FORMATS", "detect_format", "dumps", "load", "load_all", "save"]
+
+_MODULES: dict[str, ModuleType] = {m.NAME: m for m in (opencv, ros, colmap, nerf, blender, kitti, middlebury,
+                                                       camcal_json)}
+FORMATS: tuple[str, ...] = tuple(_MODULES)
+"""Every format name camcal reads: opencv, ros, colmap, nerf, blender, kitti, middlebury, camcal."""
+WRITABLE_FORMATS: tuple[str, ...] = tuple(name for name, m in _MODULES.items() if hasattr(m, "dumps"))
+"""The formats camcal writes (all but the read-only kitti and middlebury)."""
+
+
+def _format_name(format: object, choices: Sequence[str], what: str) -> str:
+    if isinstance(format, str) and format.lower() in choices:
+        return format.lower()
+    listed = ", ".join(repr(c) for c in choices)
+    raise CamcalError(f"{what} must be one of {listed}; got {format!r}")
+
+
+def _listed(names: Sequence[str]) -> str:
+    return ", ".join(repr(n) for n in names)
+
+
+def detect_format(path: str | os.PathLike[str], text: str | None = None) -> str:
+    """The format of a calibration file, from its extension and its content.
+
+    Args:
+        path: the file (its name and extension are used).
+        text: its content; read from ``path`` when None.
+
+    Returns:
+        one of :data:`FORMATS`; :class:`CamcalError` listing them when no format or more
+        than one fits.
+    """
+    p = Path(path)
+    if text is None:
+        text = read_text(p)
+    suffix = p.suffix.lower()
+    candidates = [name for name, module in _MODULES.items() if suffix in module.SUFFIXES] or list(_MODULES)
+    matches = [name for name in candidates if _MODULES[name].sniff(p, text)]
+    if len(matches) == 1:
+        return matches[0]
+    source = Source(p)
+    if not matches:
+        source.fail(None, f"cannot tell the calibration format; pass format= one of {_listed(FORMATS)}")
+    source.fail(None, f"ambiguous calibration format (it looks like {_listed(matches)}); pass format= "
+                f"one of {_listed(FORMATS)}")
+
+
+def _image_size(image_size: Any) -> tuple[int, int] | None:
+    if image_size is None:
+        return None
+    try:
+        width, height = image_size
+    except (TypeError, ValueError):
+        raise CamcalError(f"image_size must be (width, height); got {image_size!r}") from None
+    for value, name in ((width, "width"), (height, "height")):
+        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+            raise CamcalError(f"image_size {name} must be a positive int; got {value!r}")
+    return int(width), int(height)
+
+
+def load_all(path: str | os.PathLike[str], format: str | None = None, *,
+             image_size: tuple[int, int] | None = None) -> list[Camera]:
+    """Every camera a calibration file holds, in file order.
+
+    One record for the single-camera formats (opencv, ros, blender, camcal), one per camera
+    of a COLMAP cameras.txt, one per image of an images.txt (with the intrinsics of the
+    cameras.txt beside it) or of a NeRF transforms.json, several for KITTI and Middlebury.
+    Intrinsics are always converted to the OpenCV pixel convention.
+
+    Args:
+        path: the calibration file.
+        format: one of :data:`FORMATS`, or None to detect it (extension and content).
+        image_size: ``(width, height)`` for files that do not store the image size (KITTI
+            odometry calib.txt, the original NeRF transforms.json, OpenCV files without
+            image_width); not used when the file has its own.
+
+    Returns:
+        a non-empty list of :class:`Camera`; any problem with the file raises
+        :class:`CamcalError` naming the file, the key or line, and the problem.
+
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "cameras.txt")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write("1 PINHOLE 640 480 500 500 320 240\\n2 SIMPLE_PINHOLE 320 240 250 160 120\\n")
+    >>> [(c.name, c.intrinsics.cx) for c in load_all(path)]      # COLMAP's corner convention → OpenCV's
+    [('camera 1', 319.5), ('camera 2', 159.5)]
+    """
+    size = _image_size(image_size)
+    text = read_text(path)
+    p = Path(path)
+    name = detect_format(p, text) if format is None else _format_name(format, FORMATS, "format")
+    source = Source(p)
+    if name == "colmap":
+        return colmap.read(text, source, size, path=p)
+    return _MODULES[name].read(text, source, size)
+
+
+def load(path: str | os.PathLike[str], format: str | None = None, *, name: str | None = None,
+         image_size: tuple[int, int] | None = None) -> Camera:
+    """The one camera of a calibration file (or the one called ``name`` in a file of several).
+
+    Like :func:`load_all`, but returns a single :class:`Camera`. A file holding several
+    cameras needs ``name`` (a COLMAP image NAME or ``"camera <ID>"``, a NeRF ``file_path``,
+    ``"P_rect_02"`` in KITTI, ``"cam1"`` in Middlebury); without it, :class:`CamcalError`
+    lists the names.
+
+    >>> import os, tempfile, camcal
+    >>> path = os.path.join(tempfile.mkdtemp(), "ost.yaml")
+    >>> save(Camera(camcal.Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)), path, "ros")
+    >>> load(path).intrinsics.fx
+    500.0
+    """
+    cameras = load_all(path, format, image_size=image_size)
+    if name is not None:
+        chosen = [c for c in cameras if c.name == name]
+        if not chosen:
+            names = [c.name for c in cameras][:10]
+            raise CamcalError(f"{path}: no camera named {name!r}; it has {_listed(names)}"
+                              + (" ..." if len(cameras) > 10 else ""))
+        return chosen[0]
+    if len(cameras) > 1:
+        names = [c.name for c in cameras][:10]
+        raise CamcalError(f"{path}: holds {len(cameras)} cameras ({_listed(names)}"
+                          + (", ..." if len(cameras) > 10 else "") + "); pass name= or use load_all")
+    return cameras[0]
+
+
+def _records(cameras: Camera | Sequence[Camera]) -> list[Camera]:
+    records = [cameras] if isinstance(cameras, Camera) else list(cameras)
+    if not records:
+        raise CamcalError("no cameras to write")
+    for index, record in enumerate(records):
+        if not isinstance(record, Camera):
+            raise CamcalError(f"cameras[{index}] must be a camcal.formats.Camera; got {type(record).__name__}")
+    return records
+
+
+def _save_format(p: Path) -> str:
+    if p.name in ("cameras.txt", "images.txt"):
+        return "colmap"
+    if p.suffix.lower() == ".xml":
+        return "opencv"
+    if p.suffix.lower() == ".json" and p.name.startswith("transforms"):
+        return "nerf"
+    fits = [n for n in WRITABLE_FORMATS if p.suffix.lower() in _MODULES[n].SUFFIXES]
+    Source(p).fail(None, f"cannot tell which format to write from the name (it may be {_listed(fits)}); pass "
+                   f"format= one of {_listed(WRITABLE_FORMATS)}" if fits else
+                   f"cannot tell which format to write from the name; pass format= one of "
+                   f"{_listed(WRITABLE_FORMATS)}")
+
+
+def dumps(cameras: Camera | Sequence[Camera], format: str) -> str:
+    """The text of ``cameras`` in ``format`` (for COLMAP: cameras.txt), as :func:`save` writes it."""
+    name = _format_name(format, WRITABLE_FORMATS, "format to write")
+    return _MODULES[name].dumps(_records(cameras), None)
+
+
+def save(cameras: Camera | Sequence[Camera], path: str | os.PathLike[str], format: str | None = None) -> None:
+    """Write ``cameras`` (one :class:`Camera` or a sequence) to ``path`` in ``format``.
+
+    Without ``format`` the name decides: ``cameras.txt`` / ``images.txt`` → colmap, ``.xml``
+    → opencv, ``transforms*.json`` → nerf; any other name needs ``format``. The text is
+    produced and checked before anything is written, and each file is written atomically
+    (temporary file + ``os.replace``), so an error leaves no partial file. COLMAP writes
+    cameras.txt and, for posed records, images.txt beside it (``path`` may name either).
+    Single-camera formats refuse a list of several.
+
+    >>> import os, tempfile, camcal
+    >>> path = os.path.join(tempfile.mkdtemp(), "calibration.xml")
+    >>> save(Camera(camcal.Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)), path)   # .xml → opencv
+    >>> detect_format(path)
+    'opencv'
+    """
+    records = _records(cameras)
+    p = Path(path)
+    name = _save_format(p) if format is None else _format_name(format, WRITABLE_FORMATS, "format to write")
+    if name == "colmap":
+        outputs = colmap.files(records, p)
+    else:
+        outputs = {p: _MODULES[name].dumps(records, p)}
+    for target, text in outputs.items():
+        write_atomic(target, text)

@@ -1,0 +1,64 @@
+"""A plain summary of a :class:`Camera` (what ``camcal info`` prints)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ._record import Camera
+
+__all__ = ["describe"]
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b)))
+
+
+def describe(camera: Camera) -> dict[str, Any]:
+    """A JSON-ready summary of one camera: size, K, fields of view, distortion, pose.
+
+    Fields of view are measured as the angle between the rays through opposite image edges
+    (the outer edges of the border pixels, u = -0.5 and u = W - 0.5 in the OpenCV
+    convention): horizontal along the row through the principal point, vertical along its
+    column, diagonal between the top-left and bottom-right image corners. With the principal
+    point off-centre this is the angle the image really spans, not 2 atan(W / 2 fx). They
+    ignore lens distortion (the pinhole part only).
+
+    ``principal_point_offset`` is (cx, cy) minus the image centre ((W - 1) / 2, (H - 1) / 2),
+    in pixels; ``camera_centre`` is the camera position in world coordinates (-Rᵀ t) when
+    the record has a pose.
+
+    >>> from camcal import Intrinsics
+    >>> info = describe(Camera(Intrinsics(fx=500.0, fy=500.0, cx=319.5, cy=239.5, width=640, height=480)))
+    >>> round(info["fov_horizontal_deg"], 4), info["principal_point_offset"]
+    (65.2385, [0.0, 0.0])
+    """
+    K = camera.intrinsics
+    width, height = int(K.width), int(K.height)
+    fx, fy, cx, cy, skew = (float(v) for v in (K.fx, K.fy, K.cx, K.cy, K.skew))
+    inverse = np.linalg.inv(np.array([[fx, skew, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]))
+
+    def ray(u: float, v: float) -> np.ndarray:
+        return inverse @ np.array([u, v, 1.0])
+
+    left, right, top, bottom = -0.5, width - 0.5, -0.5, height - 0.5
+    summary: dict[str, Any] = {
+        "name": camera.name,
+        "source_format": camera.source_format,
+        "width": width,
+        "height": height,
+        "pixel_convention": "opencv",
+        "fx": fx, "fy": fy, "cx": cx, "cy": cy, "skew": skew,
+        "fov_horizontal_deg": _angle_deg(ray(left, cy), ray(right, cy)),
+        "fov_vertical_deg": _angle_deg(ray(cx, top), ray(cx, bottom)),
+        "fov_diagonal_deg": _angle_deg(ray(left, top), ray(right, bottom)),
+        "principal_point_offset": [cx - (width - 1) / 2, cy - (height - 1) / 2],
+        "distortion_model": None if camera.distortion is None else camera.distortion.model,
+        "distortion_coefficients": None if camera.distortion is None else camera.distortion.named(),
+        "has_pose": camera.has_pose,
+    }
+    if camera.has_pose:
+        summary["camera_centre"] = (-(camera.rotation.T @ camera.translation)).tolist()
+    return summary

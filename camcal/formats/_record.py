@@ -1,0 +1,193 @@
+"""The record every format reads into and writes from: :class:`Camera` and :class:`Distortion`."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import CamcalError
+from ..intrinsics import Intrinsics
+from ..poses import check_rotation
+
+__all__ = ["DISTORTION_MODELS", "Camera", "Distortion", "DistortionIgnoredWarning", "warn_distortion_ignored"]
+
+DISTORTION_MODELS: dict[str, tuple[str, ...]] = {
+    # OpenCV's cv::calibrateCamera models; the ROS names where ROS has one.
+    "plumb_bob": ("k1", "k2", "p1", "p2", "k3"),
+    "rational_polynomial": ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"),
+    "thin_prism": ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4"),
+    "tilted": ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4", "tau_x", "tau_y"),
+    # OpenCV's cv::fisheye model (ROS "equidistant", COLMAP OPENCV_FISHEYE).
+    "equidistant": ("k1", "k2", "k3", "k4"),
+    # COLMAP models that OpenCV does not have.
+    "fov": ("omega",),
+    "thin_prism_fisheye": ("k1", "k2", "p1", "p2", "k3", "k4", "sx1", "sy1"),
+}
+"""Distortion model name → coefficient names, in the order the coefficients are stored."""
+
+_FISHEYE_MODELS = ("equidistant", "fov", "thin_prism_fisheye")
+
+
+class DistortionIgnoredWarning(UserWarning):
+    """A calibration's lens distortion was dropped because the target cannot express it.
+
+    A projection matrix (and a Blender camera) is a pure pinhole: it is exact only for
+    undistorted images.
+    """
+
+
+@dataclass(frozen=True)
+class Distortion:
+    """A lens distortion model and its coefficients, in OpenCV's order.
+
+    ``model`` is one of :data:`DISTORTION_MODELS` (as OpenCV and ROS spell them:
+    ``"plumb_bob"`` k1 k2 p1 p2 k3, ``"rational_polynomial"`` k1 k2 p1 p2 k3 k4 k5 k6,
+    ``"thin_prism"`` + s1..s4, ``"tilted"`` + τx τy, ``"equidistant"`` k1..k4 of
+    cv::fisheye; COLMAP's ``"fov"`` and ``"thin_prism_fisheye"``). A plumb_bob vector of
+    4 coefficients (no k3) is padded with k3 = 0.
+
+    >>> Distortion("plumb_bob", (-0.1, 0.01, 0.0, 0.0)).coefficients
+    (-0.1, 0.01, 0.0, 0.0, 0.0)
+    """
+
+    model: str
+    coefficients: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if self.model not in DISTORTION_MODELS:
+            known = ", ".join(repr(m) for m in DISTORTION_MODELS)
+            raise CamcalError(f"distortion model must be one of {known}; got {self.model!r}")
+        names = DISTORTION_MODELS[self.model]
+        values = list(self.coefficients)
+        if self.model == "plumb_bob" and len(values) == 4:
+            values.append(0.0)
+        if len(values) != len(names):
+            raise CamcalError(f"distortion model {self.model!r} has {len(names)} coefficients "
+                              f"({' '.join(names)}); got {len(self.coefficients)}")
+        checked = []
+        for name, value in zip(names, values, strict=True):
+            if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+                raise CamcalError(f"distortion coefficient {name} must be a number; got {value!r}")
+            if not math.isfinite(value):
+                raise CamcalError(f"distortion coefficient {name} must be finite; got {value!r}")
+            checked.append(float(value))
+        object.__setattr__(self, "coefficients", tuple(checked))
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the model reduces to a pure pinhole: every coefficient is zero.
+
+        Never true for ``"equidistant"``, ``"fov"`` and ``"thin_prism_fisheye"``: these are
+        fisheye projections, not a pinhole, even with zero coefficients.
+        """
+        return self.model not in _FISHEYE_MODELS and not any(self.coefficients)
+
+    def named(self) -> dict[str, float]:
+        """The coefficients by name, e.g. ``{"k1": -0.1, "k2": 0.01, ...}``."""
+        return dict(zip(DISTORTION_MODELS[self.model], self.coefficients, strict=True))
+
+
+def _frozen_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise CamcalError(f"{name} must be an array of numbers; got {value!r}") from None
+    if array.shape != shape:
+        raise CamcalError(f"{name} must have shape {shape}; got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise CamcalError(f"{name} must be finite; got {array.tolist()}")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Camera:
+    """One calibrated camera as a file describes it.
+
+    Attributes:
+        intrinsics: one camera's :class:`~camcal.Intrinsics` in the OpenCV pixel convention
+            ((0, 0) is the centre of the top-left pixel), whatever the file's convention was.
+        distortion: the lens distortion, or None when the file has none (a file with an
+            all-zero distortion vector keeps it, so it writes back the same).
+        rotation: world-to-camera rotation of the OpenCV extrinsics, shape (3, 3), or None.
+        translation: world-to-camera translation, shape (3,), or None; given together with
+            ``rotation``: ``x_camera = rotation @ x_world + translation``.
+        name: the camera's or image's name in the file (COLMAP image name, NeRF file_path,
+            ROS camera_name), or None.
+        source_format: the format the record was read from (one of
+            :data:`camcal.formats.FORMATS`), or None for a record built in code.
+
+    >>> from camcal import Intrinsics
+    >>> Camera(Intrinsics(fx=500.0, fy=500.0, cx=319.5, cy=239.5, width=640, height=480)).has_pose
+    False
+    """
+
+    intrinsics: Intrinsics
+    distortion: Distortion | None = None
+    rotation: np.ndarray | None = field(default=None)
+    translation: np.ndarray | None = field(default=None)
+    name: str | None = None
+    source_format: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.intrinsics, Intrinsics):
+            raise CamcalError(f"intrinsics must be a camcal.Intrinsics; got {type(self.intrinsics).__name__}")
+        if self.intrinsics.batch_shape != ():
+            raise CamcalError(f"a Camera holds one camera; got intrinsics of batch shape "
+                              f"{self.intrinsics.batch_shape}")
+        if self.distortion is not None and not isinstance(self.distortion, Distortion):
+            raise CamcalError(f"distortion must be a Distortion or None; got {type(self.distortion).__name__}")
+        if (self.rotation is None) != (self.translation is None):
+            raise CamcalError("rotation and translation must be given together (or neither)")
+        if self.rotation is not None:
+            rotation = _frozen_array(self.rotation, (3, 3), "rotation")
+            check_rotation(rotation, "rotation")
+            object.__setattr__(self, "rotation", rotation)
+            object.__setattr__(self, "translation", _frozen_array(self.translation, (3,), "translation"))
+        if self.name is not None and not isinstance(self.name, str):
+            raise CamcalError(f"name must be a string or None; got {self.name!r}")
+
+    @property
+    def has_pose(self) -> bool:
+        """True when the record carries extrinsics (``rotation`` and ``translation``)."""
+        return self.rotation is not None
+
+    @property
+    def is_distorted(self) -> bool:
+        """True when the record has a distortion with a non-zero coefficient."""
+        return self.distortion is not None and not self.distortion.is_zero
+
+
+def warn_distortion_ignored(camera: Camera, target: str = "a projection matrix", stacklevel: int = 2) -> None:
+    """Warn :class:`DistortionIgnoredWarning` when ``camera`` has non-zero lens distortion.
+
+    Call it wherever a record becomes something that cannot express distortion (a render
+    projection matrix, a Blender camera). Nothing happens for an undistorted camera.
+
+    >>> import warnings
+    >>> from camcal import Intrinsics
+    >>> K = Intrinsics(fx=500.0, fy=500.0, cx=319.5, cy=239.5, width=640, height=480)
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     warn_distortion_ignored(Camera(K, Distortion("plumb_bob", (-0.2, 0.05, 0, 0, 0))))
+    >>> caught[0].category.__name__
+    'DistortionIgnoredWarning'
+    """
+    if not camera.is_distorted:
+        return
+    assert camera.distortion is not None
+    named = ", ".join(f"{k}={v:.6g}" for k, v in camera.distortion.named().items() if v)
+    who = f"camera {camera.name!r}" if camera.name else "the camera"
+    warnings.warn(
+        f"{who} has {camera.distortion.model} lens distortion ({named}) that {target} cannot "
+        "express; the result is exact only for undistorted images. Undistort the images first "
+        "(cv2.undistort, or cv2.initUndistortRectifyMap + cv2.remap) with a new camera matrix, "
+        "e.g. from cv2.getOptimalNewCameraMatrix, and use that matrix as the intrinsics "
+        "(cv2.fisheye.* for the equidistant model).",
+        DistortionIgnoredWarning,
+        stacklevel=stacklevel + 1,
+    )

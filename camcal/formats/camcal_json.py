@@ -1,0 +1,120 @@
+"""camcal's own JSON: intrinsics, distortion and pose of one camera (or ``{"cameras": [...]}``).
+
+Layout (the same keys as the document ``camcal to-gl --json`` prints, which adds
+``matrix``, ``column_major`` and ``frustum``; extra keys are ignored on reading)::
+
+    {
+      "intrinsics": {"fx": 500.0, "fy": 500.0, "cx": 319.5, "cy": 239.5, "skew": 0.0,
+                     "width": 640, "height": 480},
+      "pixel_convention": "opencv",
+      "distortion": {"model": "plumb_bob", "coefficients": [k1, k2, p1, p2, k3]},
+      "pose": {"rotation": [[...], [...], [...]], "translation": [tx, ty, tz]},
+      "name": "cam0"
+    }
+
+``distortion``, ``pose``, ``name`` and ``pixel_convention`` (default ``"opencv"``; ``"corner"``
+is converted) are optional; ``pose`` is the OpenCV world → camera extrinsics. Floats are
+written with ``repr``: a round trip is bit-exact.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..intrinsics import Intrinsics, convert_pixel_convention
+from ._io import Source, json_object
+from ._record import Camera, Distortion
+
+NAME = "camcal"
+SUFFIXES = (".json",)
+
+
+def sniff(path: Path, text: str) -> bool:
+    """True for a JSON object with ``intrinsics`` (or a ``cameras`` list of such)."""
+    document = json_object(text)
+    return document is not None and (isinstance(document.get("intrinsics"), dict)
+                                     or isinstance(document.get("cameras"), list))
+
+
+def _camera(document: Any, source: Source, where: str) -> Camera:
+    prefix = f"{where}: " if where else ""
+    if not isinstance(document, dict):
+        source.fail(where or None, "expected a JSON object")
+    values = document.get("intrinsics")
+    if not isinstance(values, dict):
+        source.fail(f"{prefix}key 'intrinsics'", "missing or not an object")
+    numbers = {}
+    for key in ("fx", "fy", "cx", "cy", "width", "height", "skew"):
+        if key not in values:
+            if key == "skew":
+                continue
+            source.fail(f"{prefix}key 'intrinsics.{key}'", "missing")
+        numbers[key] = (source.pixels if key in ("width", "height") else source.number)(
+            values[key], f"{prefix}key 'intrinsics.{key}'")
+    intrinsics = source.guard(f"{prefix}key 'intrinsics'".strip(), lambda: Intrinsics(**numbers))
+    convention = document.get("pixel_convention", values.get("pixel_convention", "opencv"))
+    intrinsics = source.guard(f"{prefix}key 'pixel_convention'",
+                              lambda: convert_pixel_convention(intrinsics, source=convention, target="opencv"))
+    distortion = None
+    if document.get("distortion") is not None:
+        node = document["distortion"]
+        if not isinstance(node, dict) or "model" not in node or "coefficients" not in node:
+            source.fail(f"{prefix}key 'distortion'", "expected {\"model\": ..., \"coefficients\": [...]}")
+        coefficients = source.numbers(node["coefficients"], f"{prefix}key 'distortion.coefficients'")
+        distortion = source.guard(f"{prefix}key 'distortion'", lambda: Distortion(str(node["model"]),
+                                                                                  tuple(coefficients)))
+    R = t = None
+    if document.get("pose") is not None:
+        node = document["pose"]
+        if not isinstance(node, dict) or "rotation" not in node or "translation" not in node:
+            source.fail(f"{prefix}key 'pose'", "expected {\"rotation\": 3 x 3, \"translation\": 3}")
+        rows = node["rotation"]
+        if not isinstance(rows, list) or len(rows) != 3:
+            source.fail(f"{prefix}key 'pose.rotation'", "expected a 3 x 3 matrix (a list of 3 rows)")
+        R = np.array([source.numbers(r, f"{prefix}key 'pose.rotation'[{i}]", 3) for i, r in enumerate(rows)])
+        t = np.array(source.numbers(node["translation"], f"{prefix}key 'pose.translation'", 3))
+    name = document.get("name")
+    return source.guard(where or None, lambda: Camera(intrinsics, distortion, R, t,
+                                                      None if name is None else str(name), NAME))
+
+
+def read(text: str, source: Source, image_size: tuple[int, int] | None = None) -> list[Camera]:
+    """The camera(s) of a camcal JSON document."""
+    from .nerf import load_json
+
+    document = load_json(text, source)
+    if isinstance(document, dict) and "cameras" in document and "intrinsics" not in document:
+        if not isinstance(document["cameras"], list) or not document["cameras"]:
+            source.fail("key 'cameras'", "expected a non-empty list of cameras")
+        return [_camera(c, source, f"cameras[{i}]") for i, c in enumerate(document["cameras"])]
+    return [_camera(document, source, "")]
+
+
+def document(camera: Camera) -> dict[str, Any]:
+    """The JSON-ready dictionary of one record (the layout in the module docstring)."""
+    K = camera.intrinsics
+    out: dict[str, Any] = {
+        "intrinsics": {"fx": float(K.fx), "fy": float(K.fy), "cx": float(K.cx), "cy": float(K.cy),
+                       "skew": float(K.skew), "width": int(K.width), "height": int(K.height)},
+        "pixel_convention": "opencv",
+        "distortion": None if camera.distortion is None else {
+            "model": camera.distortion.model, "coefficients": list(camera.distortion.coefficients)},
+        "pose": None if not camera.has_pose else {
+            "rotation": np.asarray(camera.rotation).tolist(), "translation": np.asarray(camera.translation).tolist()},
+    }
+    if camera.name is not None:
+        out["name"] = camera.name
+    return out
+
+
+def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
+    """camcal JSON text: one object, or ``{"cameras": [...]}`` for several records."""
+    if not cameras:
+        Source(path if path is not None else "<output>").fail(None, "no cameras to write")
+    body = document(cameras[0]) if len(cameras) == 1 else {"cameras": [document(c) for c in cameras]}
+    return json.dumps(body, indent=2, allow_nan=False) + "\n"

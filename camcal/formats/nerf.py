@@ -1,0 +1,204 @@
+"""NeRF ``transforms.json``: the original NeRF synthetic scenes, instant-ngp and nerfstudio.
+
+Intrinsics sit at the top level and may be overridden per frame (nerfstudio): ``w``, ``h``,
+``fl_x``, ``fl_y``, ``cx``, ``cy``, or ``camera_angle_x`` / ``camera_angle_y`` (full field
+of view in radians, used when ``fl_x`` / ``fl_y`` are absent: fl = size / (2 tan(angle / 2));
+a missing ``fl_y`` means square pixels), distortion ``k1 k2 k3 k4 p1 p2`` with
+``camera_model`` ``"OPENCV"`` (radial-tangential, k4 must be 0) or ``"OPENCV_FISHEYE"`` /
+``is_fisheye: true`` (equidistant k1..k4). Each frame has ``file_path`` and
+``transform_matrix``: camera-to-world in the OpenGL camera convention (x right, y up,
+looking down -z).
+
+Pixel convention: corner. nerfstudio casts the ray of pixel (i, j) through (i + 0.5, j + 0.5)
+and instant-ngp through (i + 0.5) / w; both copy cx, cy from COLMAP unchanged, and a missing
+cx, cy means w / 2, h / 2 (the image centre in the corner convention). camcal subtracts 0.5
+on reading and adds it on writing. The original NeRF files have only ``camera_angle_x`` and no
+size: pass ``image_size``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..intrinsics import Intrinsics
+from ..poses import extrinsics_from_pose, pose_from_extrinsics
+from ._io import Source, json_object
+from ._record import Camera, Distortion
+
+NAME = "nerf"
+SUFFIXES = (".json",)
+_INTRINSIC_KEYS = ("w", "h", "fl_x", "fl_y", "cx", "cy", "camera_angle_x", "camera_angle_y",
+                   "k1", "k2", "k3", "k4", "p1", "p2", "camera_model", "is_fisheye")
+_OFFSET = 0.5
+
+
+def load_json(text: str, source: Source) -> Any:
+    """Parse JSON text strictly (no NaN / Infinity), errors naming the line."""
+    def refuse(constant: str) -> None:
+        source.fail(None, f"not valid JSON: {constant} is not a number")
+
+    try:
+        return json.loads(text, parse_constant=refuse)
+    except json.JSONDecodeError as error:
+        source.fail(f"line {error.lineno}", f"not valid JSON: {error.msg} (column {error.colno})")
+    except RecursionError:
+        source.fail(None, "not valid JSON: nested too deeply")
+
+
+def sniff(path: Path, text: str) -> bool:
+    """True for a JSON object with NeRF keys (frames, fl_x or camera_angle_x), or any
+    ``transforms*.json`` that starts like an object (so its parse error is reported as NeRF's)."""
+    document = json_object(text)
+    if document is None:
+        return path.name.startswith("transforms") and text.lstrip().startswith("{")
+    return any(k in document for k in ("frames", "fl_x", "camera_angle_x"))
+
+
+def _angle_focal(size: int, angle: float, source: Source, where: str) -> float:
+    if not 0 < angle < math.pi:
+        source.fail(where, f"expected a field of view in radians in (0, pi), got {angle!r}")
+    return size / (2 * math.tan(angle / 2))
+
+
+def _intrinsics(values: dict[str, Any], source: Source, where: str,
+                image_size: tuple[int, int] | None) -> tuple[Intrinsics, Distortion | None]:
+    def key(name: str) -> str:
+        return f"{where}key {name!r}"
+
+    if "w" in values and "h" in values:
+        width, height = source.pixels(values["w"], key("w")), source.pixels(values["h"], key("h"))
+    elif image_size is not None:
+        width, height = image_size
+    else:
+        source.fail(key("w" if "w" not in values else "h"), "missing; pass image_size=(width, height)")
+    if "fl_x" in values:
+        fx = source.number(values["fl_x"], key("fl_x"))
+    elif "camera_angle_x" in values:
+        fx = _angle_focal(width, source.number(values["camera_angle_x"], key("camera_angle_x")), source,
+                          key("camera_angle_x"))
+    else:
+        source.fail(key("fl_x"), "missing (and no camera_angle_x)")
+    if "fl_y" in values:
+        fy = source.number(values["fl_y"], key("fl_y"))
+    elif "camera_angle_y" in values:
+        fy = _angle_focal(height, source.number(values["camera_angle_y"], key("camera_angle_y")), source,
+                          key("camera_angle_y"))
+    else:
+        fy = fx
+    cx = source.number(values["cx"], key("cx")) if "cx" in values else width / 2
+    cy = source.number(values["cy"], key("cy")) if "cy" in values else height / 2
+    intrinsics = source.guard(where.rstrip(": ") or None, lambda: Intrinsics(
+        fx=fx, fy=fy, cx=cx - _OFFSET, cy=cy - _OFFSET, width=width, height=height))
+    coefficients = {k: source.number(values[k], key(k)) for k in ("k1", "k2", "k3", "k4", "p1", "p2") if k in values}
+    model = values.get("camera_model")
+    fisheye = model == "OPENCV_FISHEYE" or values.get("is_fisheye") is True
+    if model is not None and model not in ("OPENCV", "OPENCV_FISHEYE", "PINHOLE", "SIMPLE_PINHOLE"):
+        source.fail(key("camera_model"), f"unsupported camera model {model!r}; camcal reads OPENCV, "
+                    "OPENCV_FISHEYE, PINHOLE and SIMPLE_PINHOLE")
+    if not coefficients and not fisheye:
+        return intrinsics, None
+    c = {k: coefficients.get(k, 0.0) for k in ("k1", "k2", "k3", "k4", "p1", "p2")}
+    if fisheye:
+        if c["p1"] or c["p2"]:
+            source.fail(key("p1"), "a fisheye camera has no tangential distortion")
+        values_ = (c["k1"], c["k2"], c["k3"], c["k4"])
+        return intrinsics, source.guard(where.rstrip(": ") or None, lambda: Distortion("equidistant", values_))
+    if c["k4"]:
+        source.fail(key("k4"), "a radial term in r^8 has no OpenCV equivalent; camcal reads k4 = 0 only")
+    values_ = (c["k1"], c["k2"], c["p1"], c["p2"], c["k3"])
+    return intrinsics, source.guard(where.rstrip(": ") or None, lambda: Distortion("plumb_bob", values_))
+
+
+def read(text: str, source: Source, image_size: tuple[int, int] | None = None) -> list[Camera]:
+    """One record per frame (named by ``file_path``, posed), or one unposed record without frames."""
+    document = load_json(text, source)
+    if not isinstance(document, dict):
+        source.fail(None, f"expected a JSON object, got {type(document).__name__}")
+    shared = {k: document[k] for k in _INTRINSIC_KEYS if k in document}
+    frames = document.get("frames", [])
+    if not isinstance(frames, list):
+        source.fail("key 'frames'", "expected a list of frames")
+    if not frames:
+        intrinsics, distortion = _intrinsics(shared, source, "", image_size)
+        return [Camera(intrinsics, distortion, source_format=NAME)]
+    cameras = []
+    for index, frame in enumerate(frames):
+        where = f"frames[{index}]"
+        if not isinstance(frame, dict):
+            source.fail(where, "expected a JSON object")
+        merged = {**shared, **{k: frame[k] for k in _INTRINSIC_KEYS if k in frame}}
+        intrinsics, distortion = _intrinsics(merged, source, f"{where}: ", image_size)
+        if "transform_matrix" not in frame:
+            source.fail(f"{where}: key 'transform_matrix'", "missing")
+        matrix = frame["transform_matrix"]
+        if not isinstance(matrix, list) or len(matrix) != 4:
+            source.fail(f"{where}: key 'transform_matrix'", "expected a 4 x 4 matrix (a list of 4 rows)")
+        rows = [source.numbers(row, f"{where}: key 'transform_matrix'[{i}]", 4) for i, row in enumerate(matrix)]
+        R, t = source.guard(f"{where}: key 'transform_matrix'",
+                            lambda: extrinsics_from_pose(np.array(rows), convention="opengl"))
+        name = frame.get("file_path")
+        cameras.append(source.guard(where, lambda: Camera(intrinsics, distortion, R, t,
+                                                          None if name is None else str(name), NAME)))
+    return cameras
+
+
+def _intrinsic_values(camera: Camera, source: Source) -> dict[str, Any]:
+    K = camera.intrinsics
+    if K.skew != 0:
+        source.fail(None, f"transforms.json has no skew; got skew = {K.skew!r}")
+    width, height = int(K.width), int(K.height)
+    fx, fy = float(K.fx), float(K.fy)
+    values: dict[str, Any] = {
+        "w": width, "h": height, "fl_x": fx, "fl_y": fy,
+        "cx": float(K.cx) + _OFFSET, "cy": float(K.cy) + _OFFSET,
+        "camera_angle_x": 2 * math.atan(width / (2 * fx)), "camera_angle_y": 2 * math.atan(height / (2 * fy)),
+    }
+    d = camera.distortion
+    if d is None:
+        values["camera_model"] = "OPENCV"
+    elif d.model == "plumb_bob":
+        k1, k2, p1, p2, k3 = d.coefficients
+        values.update(camera_model="OPENCV", k1=k1, k2=k2, k3=k3, p1=p1, p2=p2)
+    elif d.model == "equidistant":
+        k1, k2, k3, k4 = d.coefficients
+        values.update(camera_model="OPENCV_FISHEYE", k1=k1, k2=k2, k3=k3, k4=k4)
+    elif d.model == "rational_polynomial" and not any(d.coefficients[5:]):
+        k1, k2, p1, p2, k3 = d.coefficients[:5]
+        values.update(camera_model="OPENCV", k1=k1, k2=k2, k3=k3, p1=p1, p2=p2)
+    else:
+        source.fail(None, f"transforms.json cannot hold {d.model!r} distortion (only OPENCV k1 k2 k3 p1 p2 "
+                    "and OPENCV_FISHEYE k1..k4)")
+    return values
+
+
+def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
+    """A nerfstudio-style transforms.json; shared intrinsics at the top when all records agree."""
+    source = Source(path if path is not None else "<output>")
+    if not cameras:
+        source.fail(None, "no cameras to write")
+    per_camera = [_intrinsic_values(c, source) for c in cameras]
+    posed = [c.has_pose for c in cameras]
+    if len(cameras) == 1 and not posed[0]:
+        return json.dumps({**per_camera[0], "frames": []}, indent=2, allow_nan=False) + "\n"
+    if not all(posed):
+        index = posed.index(False)
+        source.fail(None, f"every frame of a transforms.json needs a pose; camera {index} "
+                    f"({cameras[index].name!r}) has none")
+    shared = all(v == per_camera[0] for v in per_camera)
+    document: dict[str, Any] = dict(per_camera[0]) if shared else {}
+    frames = []
+    for index, (camera, values) in enumerate(zip(cameras, per_camera, strict=True)):
+        T = pose_from_extrinsics(camera.rotation, camera.translation, convention="opengl")
+        frame: dict[str, Any] = {"file_path": camera.name if camera.name is not None else f"images/frame_{index + 1:05d}.png"}
+        if not shared:
+            frame.update(values)
+        frame["transform_matrix"] = np.asarray(T).tolist()
+        frames.append(frame)
+    document["frames"] = frames
+    return json.dumps(document, indent=2, allow_nan=False) + "\n"

@@ -1,0 +1,53 @@
+"""``camcal convert INPUT --to FORMAT [-o OUTPUT]``: rewrite a calibration in another format."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``convert`` subcommand to an argparse subparsers object."""
+    from camcal.formats import FORMATS, WRITABLE_FORMATS
+
+    parser = subparsers.add_parser(
+        "convert",
+        help="convert a calibration file to another format",
+        description="Read a calibration file and write it in another format (to stdout without "
+                    "-o; for COLMAP, stdout gets cameras.txt). Intrinsics keep their meaning: "
+                    "pixel conventions are converted.",
+    )
+    parser.add_argument("input", metavar="INPUT", help="calibration file to read")
+    parser.add_argument("--to", required=True, metavar="FORMAT", type=str.lower, choices=WRITABLE_FORMATS,
+                        help=f"format to write: {', '.join(WRITABLE_FORMATS)}")
+    parser.add_argument("-o", "--output", metavar="OUTPUT", help="file to write (default: stdout)")
+    parser.add_argument("--format-in", metavar="FORMAT", type=str.lower, choices=FORMATS,
+                        help=f"format of INPUT (default: detected): {', '.join(FORMATS)}")
+    parser.add_argument("--name", metavar="NAME", help="convert only the camera of this name")
+    parser.add_argument("--image-size", nargs=2, type=int, metavar=("WIDTH", "HEIGHT"),
+                        help="image size for files that do not store it (KITTI odometry, NeRF synthetic)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Convert; returns 0. Bad input raises :class:`camcal.CamcalError`."""
+    from camcal import formats
+
+    size = tuple(args.image_size) if args.image_size else None
+    if args.name is not None:
+        cameras = [formats.load(args.input, args.format_in, name=args.name, image_size=size)]
+    else:
+        cameras = formats.load_all(args.input, args.format_in, image_size=size)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", formats.DistortionIgnoredWarning)
+        if args.output is None:
+            text = formats.dumps(cameras, args.to)
+        else:
+            formats.save(cameras, args.output, args.to)
+    for warning in caught:
+        print(f"camcal: warning: {warning.message}", file=sys.stderr)
+    if args.output is None:
+        sys.stdout.write(text)
+    return 0
