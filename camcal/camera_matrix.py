@@ -80,7 +80,7 @@ def intrinsics_from_camera_matrix(P: Any, width: Any, height: Any) -> tuple[Intr
     U = U / U[..., 2:, 2:]
     K = Intrinsics(fx=_scalar(U[..., 0, 0]), fy=_scalar(U[..., 1, 1]), cx=_scalar(U[..., 0, 2]),
                    cy=_scalar(U[..., 1, 2]), width=width, height=height, skew=_scalar(U[..., 0, 1]))
-    return K, R, t
+    return K, R + 0.0, t + 0.0  # + 0.0: no -0.0 entries
 
 
 def _scalar(value: np.ndarray) -> Any:

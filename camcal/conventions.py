@@ -121,8 +121,8 @@ def detect_clip_space(P: object, depth_range: str, framebuffer_origin: str | Non
     Told apart from the matrix alone (given w > 0 in front of the camera and f_x, f_y > 0):
     the handedness (sign of P[3, 2]), NDC y up or down (sign of P[1, 1] relative to it) and
     forward or reversed depth (sign of P[2, 3] relative to it). The depth range cannot be:
-    every [-1, 1] matrix is also a valid [0, 1] matrix with another near plane, so it must be
-    given. ``framebuffer_origin`` does not change a matrix; by default it is bottom-left for
+    a forward [-1, 1] matrix is also a valid [0, 1] matrix with another near plane (and the
+    reverse), so it must be given (docs/conventions.md, "Clip space"). ``framebuffer_origin`` does not change a matrix; by default it is bottom-left for
     NDC y up with the [-1, 1] range (OpenGL) and top-left otherwise.
 
     >>> import camcal

@@ -332,7 +332,7 @@ def view_from_extrinsics(R: Array, t: Array, api: str | ClipSpace = "opengl") ->
     array([ 0.,  0., -5.,  1.])
     """
     xp, R, t = _broadcast_rt(R, t)
-    return _homogeneous(xp, R, t) * _eye_flip(xp, R, api)[:, None]
+    return _homogeneous(xp, R, t) * _eye_flip(xp, R, api)[:, None] + 0.0  # + 0.0: no -0.0 entries
 
 
 def extrinsics_from_view(V: Array, api: str | ClipSpace = "opengl") -> tuple[Array, Array]:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from typing import Any
 
@@ -38,24 +37,8 @@ def register(subparsers: Any) -> None:
 
 def parse_matrix(text: str, column_major: bool) -> np.ndarray:
     """16 numbers (spaces and/or commas, optional brackets) → a 4x4 row-major matrix."""
-    tokens = [t for t in re.split(r"[\s,;\[\]()]+", text.strip()) if t]
-    try:
-        numbers = [float(t) for t in tokens]
-    except ValueError:
-        bad = next(t for t in tokens if not _is_number(t))
-        raise CamcalError(f"--matrix: {bad!r} is not a number") from None
-    if len(numbers) != 16:
-        raise CamcalError(f"--matrix must hold 16 numbers; got {len(numbers)}")
-    M = np.array(numbers).reshape(4, 4)
+    M = np.array(options.numbers(text, 16, "--matrix")).reshape(4, 4)
     return M.T if column_major else M
-
-
-def _is_number(token: str) -> bool:
-    try:
-        float(token)
-    except ValueError:
-        return False
-    return True
 
 
 def read_document(path: str) -> dict[str, Any]:

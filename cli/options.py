@@ -4,22 +4,36 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
+
+import numpy as np
 
 import camcal
+from camcal.errors import CamcalError
 from camcal.conventions import API_PRESETS, DEPTH_RANGES, HANDEDNESS, NDC_Y
 from camcal.intrinsics import PIXEL_CONVENTIONS
 
 
-def add_camera(parser: argparse.ArgumentParser, *, planes: bool = True) -> None:
-    """--fx --fy --cx --cy --width --height [--skew] [--near --far] [--pixel-convention]."""
+CAMERA_FIELDS = ("fx", "fy", "cx", "cy", "width", "height")
+
+
+def add_camera(parser: argparse.ArgumentParser, *, planes: bool = True, from_file: bool = False) -> None:
+    """--fx --fy --cx --cy --width --height [--skew] [--near --far] [--pixel-convention], or
+    with ``from_file`` instead --input FILE [--name] [--format-in] [--image-size]."""
     group = parser.add_argument_group("camera (OpenCV intrinsics)")
     for name, help_text in (("fx", "focal length in pixels along x"), ("fy", "focal length in pixels along y"),
-                            ("cx", "principal point x, pixels"), ("cy", "principal point y, pixels")):
-        group.add_argument(f"--{name}", type=float, required=True, help=help_text)
-    group.add_argument("--width", type=float, required=True, help="image width in pixels")
-    group.add_argument("--height", type=float, required=True, help="image height in pixels")
+                            ("cx", "principal point x, pixels"), ("cy", "principal point y, pixels"),
+                            ("width", "image width in pixels"), ("height", "image height in pixels")):
+        group.add_argument(f"--{name}", type=float, required=not from_file, help=help_text)
     group.add_argument("--skew", type=float, default=0.0, help="skew term K[0, 1] (default 0)")
     add_pixel_convention(group)
+    if from_file:
+        source = parser.add_argument_group("camera from a calibration file (instead of --fx … --height)")
+        source.add_argument("--input", metavar="FILE", help="calibration file (OpenCV, ROS, COLMAP, NeRF, …)")
+        source.add_argument("--name", help="the camera of that name, in a file of several")
+        source.add_argument("--format-in", metavar="FORMAT", type=str.lower, help="format of FILE (default: detected)")
+        source.add_argument("--image-size", nargs=2, type=int, metavar=("WIDTH", "HEIGHT"),
+                            help="image size for files that do not store it")
     if planes:
         add_planes(group)
 
@@ -51,8 +65,69 @@ def add_clip_space(parser: argparse.ArgumentParser) -> None:
 
 def camera(args: argparse.Namespace) -> camcal.Intrinsics:
     """The :class:`camcal.Intrinsics` named by :func:`add_camera`'s arguments."""
-    return camcal.Intrinsics(fx=args.fx, fy=args.fy, cx=args.cx, cy=args.cy, width=_size(args.width, "width"),
-                             height=_size(args.height, "height"), skew=args.skew)
+    return camera_and_record(args)[0]
+
+
+def camera_and_record(args: argparse.Namespace) -> tuple[camcal.Intrinsics, camcal.Camera | None]:
+    """The intrinsics, and the file's camera record when they came from ``--input``.
+
+    A record's intrinsics are in the OpenCV convention, whatever the file's own."""
+    given = [name for name in CAMERA_FIELDS if getattr(args, name) is not None]
+    if getattr(args, "input", None) is not None:
+        if given:
+            raise CamcalError(f"--input and --{given[0]} exclude each other: take the camera from one place")
+        size = tuple(args.image_size) if args.image_size else None
+        if args.pixel_convention != "opencv":
+            raise CamcalError("--pixel-convention describes --cx/--cy; a file's camera is read in its own "
+                              "format's convention and converted to OpenCV's")
+        record = camcal.load(args.input, args.format_in, name=args.name, image_size=size)
+        return record.intrinsics, record
+    missing = [f"--{name}" for name in CAMERA_FIELDS if getattr(args, name) is None]
+    if missing:
+        raise CamcalError(f"the camera needs {', '.join(missing)} (or --input FILE)")
+    K = camcal.Intrinsics(fx=args.fx, fy=args.fy, cx=args.cx, cy=args.cy, width=_size(args.width, "width"),
+                          height=_size(args.height, "height"), skew=args.skew)
+    return K, None
+
+
+def numbers(text: str, count: int, option: str) -> list[float]:
+    """``count`` numbers from one argument (separated by spaces and/or commas)."""
+    tokens = [t for t in re.split(r"[\s,;\[\]()]+", text.strip()) if t]
+    values = []
+    for token in tokens:
+        try:
+            values.append(float(token))
+        except ValueError:
+            raise CamcalError(f"{option}: {token!r} is not a number") from None
+    if len(values) != count:
+        raise CamcalError(f"{option} must hold {count} numbers; got {len(values)}")
+    return values
+
+
+def add_pose(parser: argparse.ArgumentParser) -> None:
+    """--rvec/--tvec or --R/--t: OpenCV extrinsics (world → camera)."""
+    group = parser.add_argument_group("camera pose (OpenCV extrinsics, world → camera; gives the view matrix)")
+    group.add_argument("--rvec", help='Rodrigues rotation vector, 3 numbers (as cv2.solvePnP gives it)')
+    group.add_argument("--tvec", help="translation, 3 numbers (with --rvec)")
+    group.add_argument("--R", dest="rotation", metavar="R", help="rotation matrix, 9 numbers row by row")
+    group.add_argument("--t", dest="translation", metavar="t", help="translation, 3 numbers (with --R)")
+
+
+def pose(args: argparse.Namespace, record: camcal.Camera | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(R, t)`` from the pose options, else from the file's record, else ``None``."""
+    if args.rvec is not None or args.tvec is not None:
+        if args.rvec is None or args.tvec is None or args.rotation is not None or args.translation is not None:
+            raise CamcalError("--rvec and --tvec go together (and exclude --R, --t)")
+        R = camcal.rotation_from_rvec(np.array(numbers(args.rvec, 3, "--rvec")))
+        return R, np.array(numbers(args.tvec, 3, "--tvec"))
+    if args.rotation is not None or args.translation is not None:
+        if args.rotation is None or args.translation is None:
+            raise CamcalError("--R and --t go together")
+        R = np.array(numbers(args.rotation, 9, "--R")).reshape(3, 3)
+        return R, np.array(numbers(args.translation, 3, "--t"))
+    if record is not None and record.has_pose:
+        return np.asarray(record.rotation), np.asarray(record.translation)
+    return None
 
 
 def _size(value: float, name: str) -> int | float:

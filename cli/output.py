@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from typing import Any
 
 import numpy as np
@@ -35,3 +36,8 @@ def matrix_text(M: Any, indent: str = "  ") -> str:
 def plane(value: float) -> str:
     """A near/far value for text output: ``inf`` for the infinite far plane."""
     return "inf" if math.isinf(value) else repr(float(value))
+
+
+def warn(message: str) -> None:
+    """One ``camcal: warning: …`` line on stderr (the result still goes to stdout)."""
+    print(f"camcal: warning: {' '.join(message.split())}", file=sys.stderr)

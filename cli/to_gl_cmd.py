@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+import numpy as np
+
 import camcal
 from camcal.layout import LANGUAGES, LAYOUTS, flatten, matrix_for_layout, shader_literal
 
@@ -18,7 +20,8 @@ def register(subparsers: Any) -> None:
         "to-gl", help="intrinsics → projection matrix",
         description="Intrinsics → render projection matrix (and glFrustum arguments). " + _conventions_note(),
     )
-    options.add_camera(parser)
+    options.add_camera(parser, from_file=True)
+    options.add_pose(parser)
     options.add_clip_space(parser)
     parser.add_argument("--layout", default="row_major", choices=LAYOUTS,
                         help="row_major (math layout, default), column_major (glUniformMatrix4fv/WebGL "
@@ -34,7 +37,8 @@ def _conventions_note() -> str:
 
 
 def document(K: camcal.Intrinsics, near: float, far: float, pixel_convention: str,
-             space: camcal.ClipSpace, api: str, layout: str) -> dict[str, Any]:
+             space: camcal.ClipSpace, api: str, layout: str,
+             pose: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, Any]:
     """The ``to-gl --json`` document (keys documented in the README)."""
     M = camcal.projection_from_intrinsics(K, near, far, pixel_convention, api=space)
     frustum = None
@@ -57,14 +61,32 @@ def document(K: camcal.Intrinsics, near: float, far: float, pixel_convention: st
         "clip_space": {"depth_range": space.depth_range, "reversed_z": space.reversed_z, "ndc_y": space.ndc_y,
                        "handedness": space.handedness, "framebuffer_origin": space.framebuffer_origin,
                        "name": space.name},
+    } | (_posed(K, near, far, pixel_convention, space, layout, pose) if pose is not None else {})
+
+
+def _posed(K: camcal.Intrinsics, near: float, far: float, pixel_convention: str, space: camcal.ClipSpace,
+           layout: str, pose: tuple[np.ndarray, np.ndarray]) -> dict[str, Any]:
+    R, t = pose
+    V = camcal.view_from_extrinsics(R, t, api=space)
+    M = camcal.view_projection_from_camera(K, R, t, near, far, pixel_convention, api=space)
+    return {
+        "rotation": output.rows(R), "translation": [float(v) for v in t],
+        "view": output.rows(V), "view_column_major": [float(v) for v in flatten(V, "column_major")],
+        "view_projection": output.rows(M),
+        "view_projection_column_major": [float(v) for v in flatten(M, "column_major")],
     }
 
 
 def run(args: argparse.Namespace) -> int:
-    K = options.camera(args)
+    K, record = options.camera_and_record(args)
+    if record is not None and record.is_distorted:
+        output.warn(f"{args.input} has lens distortion ({record.distortion.model}), which no projection matrix "
+                    "can express: render undistorted images (cv2.undistort or cv2.initUndistortRectifyMap with "
+                    "this K), or distort the rendering afterwards")
     space = options.clip_space(args)
     fmt = "json" if args.json else args.format
-    doc = document(K, args.near, args.far, args.pixel_convention, space, args.api, args.layout)
+    doc = document(K, args.near, args.far, args.pixel_convention, space, args.api, args.layout,
+                   options.pose(args, record))
     if fmt == "json":
         print(output.dumps(doc))
     elif fmt in LANGUAGES:
@@ -87,6 +109,9 @@ def text(doc: dict[str, Any]) -> str:
     if doc["layout"] == "row_vector":
         lines += ["row-vector form (v · Mᵀ, HLSL mul(v, M)):", output.matrix_text(doc["layout_matrix"])]
     lines.append(f"{doc['layout'].replace('_', '-')} memory order: " + ", ".join(repr(v) for v in doc["memory"]))
+    if "view" in doc:
+        lines += ["view matrix (world → eye; from the OpenCV extrinsics R, t):", output.matrix_text(doc["view"]),
+                  "view-projection matrix (world → clip, P · V):", output.matrix_text(doc["view_projection"])]
     f = doc["frustum"]
     if f is None:
         lines.append("glFrustum: none (a skewed camera has no frustum; use the matrix)")

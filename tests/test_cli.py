@@ -142,3 +142,68 @@ def test_json_output_refuses_nan_tokens():
     with pytest.raises(ValueError):
         output.dumps({"x": float("nan")})
     assert output.number(np.inf) is None
+
+
+def test_to_gl_with_a_pose_prints_view_and_view_projection(capsys):
+    assert main(["to-gl", *CAMERA, *PLANES, "--rvec", "0.1 -0.2 0.3", "--tvec", "0.5, 0, 2", "--json"]) == 0
+    doc = strict_json(capsys.readouterr().out)
+    K = camcal.Intrinsics(520.5, 515.25, 300.75, 250.5, 640, 480)
+    R = camcal.rotation_from_rvec(np.array([0.1, -0.2, 0.3]))
+    np.testing.assert_allclose(doc["view_projection"], camcal.view_projection_from_camera(K, R, [0.5, 0, 2], 0.1, 100.0))
+    np.testing.assert_allclose(doc["view"], camcal.view_from_extrinsics(R, [0.5, 0, 2]))
+    assert main(["to-gl", *CAMERA, *PLANES, "--R", "1 0 0 0 1 0 0 0 1", "--t", "0 0 1"]) == 0
+    assert "view-projection matrix" in capsys.readouterr().out
+
+
+def test_to_gl_reads_a_calibration_file_and_warns_about_distortion(tmp_path):
+    path = tmp_path / "ost.yaml"
+    K = camcal.Intrinsics(520.5, 515.25, 300.75, 250.5, 640, 480)
+    camcal.save(camcal.Camera(K, camcal.Distortion("plumb_bob", [0.1, -0.05, 0.0, 0.0, 0.0])), path, "ros")
+    result = run("to-gl", "--input", str(path), *PLANES, "--json")
+    assert result.returncode == 0
+    assert strict_json(result.stdout)["matrix"] == camcal.projection_from_intrinsics(K, 0.1, 100.0).tolist()
+    assert result.stderr.startswith("camcal: warning: ") and "distortion" in result.stderr
+    assert len(result.stderr.splitlines()) == 1
+
+
+def test_from_camera_matrix_decomposes_kitti_p_rect(capsys):
+    P = "721.5377 0 609.5593 44.85728 0 721.5377 172.854 0.2163791 0 0 1 0.002745884"
+    assert main(["from-camera-matrix", "--P", P, "--width", "1242", "--height", "375", "--near", "0.5",
+                 "--far", "80", "--api", "vulkan", "--json"]) == 0
+    doc = strict_json(capsys.readouterr().out)
+    assert doc["intrinsics"]["fx"] == pytest.approx(721.5377) and doc["clip_space"]["ndc_y"] == "down"
+    assert doc["translation"][2] == pytest.approx(0.002745884)
+    assert len(doc["view_projection"]) == 4
+
+
+def test_depth_converts_both_ways(capsys):
+    assert main(["depth", "--near", "0.1", "--far", "100", "--distance", "0.1", "1", "100", "--json"]) == 0
+    doc = strict_json(capsys.readouterr().out)
+    buffers = [row["buffer"] for row in doc["values"]]
+    assert buffers[0] == pytest.approx(0.0) and buffers[-1] == pytest.approx(1.0)
+    assert main(["depth", "--near", "0.1", "--far", "100", "--buffer", *map(str, buffers), "--json"]) == 0
+    back = strict_json(capsys.readouterr().out)
+    assert [row["distance"] for row in back["values"]] == pytest.approx([0.1, 1.0, 100.0])
+    assert main(["depth", "--near", "0.1", "--far", "inf", "--buffer", "1", "--api", "opengl"]) == 0
+    assert "inf" in capsys.readouterr().out
+
+
+MORE_BAD_INPUTS = [
+    (["to-gl", *CAMERA, *PLANES, "--rvec", "1 2", "--tvec", "0 0 1"], "--rvec must hold 3 numbers; got 2"),
+    (["to-gl", *CAMERA, *PLANES, "--rvec", "1 2 3"], "--rvec and --tvec go together"),
+    (["to-gl", *CAMERA, *PLANES, "--R", "1 0 0 0 1 0 0 0 -1", "--t", "0 0 0"], "is not a rotation"),
+    (["to-gl", "--input", "/nonexistent.yaml", *PLANES], "/nonexistent.yaml"),
+    (["to-gl", "--input", "README.md", *PLANES, "--fx", "3"], "--input and --fx exclude each other"),
+    (["from-camera-matrix", "--P", "1 0 0 0 0 1 0 0 0 0 0 1", "--width", "4", "--height", "4", *PLANES],
+     "degenerate"),
+    (["depth", "--near", "0.1", "--far", "10", "--buffer", "1.5"], "--buffer values must lie in [0, 1]"),
+    (["depth", "--near", "0.1", "--far", "10", "--distance", "-1"], "--distance values must be positive"),
+]
+
+
+@pytest.mark.parametrize("argv, message", MORE_BAD_INPUTS, ids=[" ".join(a)[:40] for a, _ in MORE_BAD_INPUTS])
+def test_more_bad_input_exits_2_with_one_error_line(argv, message):
+    result = run(*argv)
+    assert result.returncode == 2 and result.stdout == ""
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("camcal: error: ") and message in lines[0], result.stderr

@@ -1,0 +1,65 @@
+"""``camcal depth``: depth-buffer values ⇄ metric depth, and the depth resolution at distances."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+import camcal
+from camcal.depth import DEPTH_FORMATS
+
+from . import options, output
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "depth", help="depth buffer ⇄ metric depth, depth resolution",
+        description="Convert depth-buffer values (glDepthRange(0, 1)) to eye distances (--buffer) or eye "
+        "distances to buffer values with the buffer's depth resolution there (--distance), for the clip "
+        "space of --api (and its overrides).",
+    )
+    values = parser.add_mutually_exclusive_group(required=True)
+    values.add_argument("--buffer", nargs="+", metavar="VALUE", type=float, help="depth-buffer values in [0, 1]")
+    values.add_argument("--distance", nargs="+", metavar="D", type=float, help="eye distances (> 0)")
+    group = parser.add_argument_group("planes")
+    options.add_planes(group)
+    options.add_clip_space(parser)
+    parser.add_argument("--depth-format", default="unorm24", choices=DEPTH_FORMATS,
+                        help="depth-buffer format for the resolution (default unorm24)")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    space = options.clip_space(args)
+    if args.buffer is not None:
+        buffer = np.array(args.buffer)
+        if not np.all((buffer >= 0) & (buffer <= 1)):
+            bad = float(buffer[~((buffer >= 0) & (buffer <= 1))][0])
+            raise camcal.CamcalError(f"--buffer values must lie in [0, 1] (glDepthRange(0, 1)); got {bad!r}")
+        distance = np.asarray(camcal.distance_from_depth_buffer(buffer, args.near, args.far, space), dtype=float)
+    else:
+        distance = np.array(args.distance)
+        if not np.all(np.isfinite(distance) & (distance > 0)):
+            bad = float(distance[~(np.isfinite(distance) & (distance > 0))][0])
+            raise camcal.CamcalError(f"--distance values must be positive and finite; got {bad!r}")
+        buffer = np.asarray(camcal.depth_buffer_from_distance(distance, args.near, args.far, space), dtype=float)
+    resolution = np.asarray(camcal.depth_resolution(np.where(np.isfinite(distance), distance, args.near),
+                                                    args.near, args.far, args.depth_format, space), dtype=float)
+    rows = [{"buffer": float(b), "distance": output.number(d),
+             "resolution": output.number(r) if np.isfinite(d) else None}
+            for b, d, r in zip(buffer, distance, resolution, strict=True)]
+    if args.json:
+        print(output.dumps({"near": output.number(args.near), "far": output.number(args.far),
+                            "clip_space": space.name, "depth_format": args.depth_format, "values": rows}))
+    else:
+        print(f"{space.name}, near {output.plane(args.near)}, far {output.plane(args.far)}, "
+              f"resolution for a {args.depth_format} buffer")
+        print(f"{'buffer':>22}  {'distance':>22}  {'resolution':>12}")
+        for row in rows:
+            d = "inf" if row["distance"] is None else repr(row["distance"])
+            r = "-" if row["resolution"] is None else f"{row['resolution']:.3g}"
+            print(f"{row['buffer']!r:>22}  {d:>22}  {r:>12}")
+    return 0
