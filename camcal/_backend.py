@@ -100,8 +100,9 @@ def assemble(xp: Any, entries: dict[tuple[int, int], Array | float], size: tuple
     return out
 
 
-CHUNK = 1 << 13
-"""Cameras per block in :func:`in_blocks`: a block of matrices (1 MiB) stays in cache."""
+BLOCK_BYTES = 1 << 20
+"""Input bytes per block in :func:`in_blocks` (8192 cameras' 4x4 float64 matrices): a block
+and its temporaries stay in cache."""
 
 
 def in_blocks(fn: Callable[..., Any], arrays: Sequence[Array], tails: Sequence[int]) -> Any:
@@ -118,7 +119,9 @@ def in_blocks(fn: Callable[..., Any], arrays: Sequence[Array], tails: Sequence[i
         return fn(*arrays)
     batch = np.broadcast_shapes(*(a.shape[: a.ndim - t] for a, t in zip(arrays, tails, strict=True)))
     count = math.prod(batch)
-    if count <= 2 * CHUNK:
+    row_bytes = sum(a.itemsize * math.prod(a.shape[a.ndim - t:]) for a, t in zip(arrays, tails, strict=True))
+    rows = max(1024, BLOCK_BYTES // row_bytes)
+    if count <= 2 * rows:
         return fn(*arrays)
     flat = []
     for a, t in zip(arrays, tails, strict=True):
@@ -129,15 +132,15 @@ def in_blocks(fn: Callable[..., Any], arrays: Sequence[Array], tails: Sequence[i
     outputs: list[np.ndarray] = []
     single = False
     try:
-        for start in range(0, count, CHUNK):
-            part = [a[start:start + CHUNK] if a.ndim > t else a for a, t in zip(flat, tails, strict=True)]
+        for start in range(0, count, rows):
+            part = [a[start:start + rows] if a.ndim > t else a for a, t in zip(flat, tails, strict=True)]
             result = fn(*part)
             single = not isinstance(result, tuple)
             results = (result,) if single else result
             if not outputs:
                 outputs = [np.empty((count, *np.shape(r)[1:]), dtype=np.asarray(r).dtype) for r in results]
             for out, r in zip(outputs, results, strict=True):
-                out[start:start + CHUNK] = r
+                out[start:start + rows] = r
     except CamcalError:
         return fn(*arrays)
     shaped = [out.reshape(*batch, *out.shape[1:]) for out in outputs]

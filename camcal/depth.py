@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ._backend import Array, as_python, coerce, device_of, is_torch
+from ._backend import Array, as_python, coerce, device_of, in_blocks, is_torch
 from ._checks import check_choice
 from ._perspective import check_near_far
 from .conventions import ClipSpace, clip_space
@@ -90,12 +90,28 @@ def depth_buffer_from_distance(distance: Any, near: Any, far: Any, api: str | Cl
 def distance_from_depth_buffer(value: Any, near: Any, far: Any, api: str | ClipSpace = "opengl") -> Array:
     """Metric eye distance of depth-buffer values (e.g. a whole read-back depth image).
 
+    1/d is affine in the buffer value w: 1/d = a + b w with a = 1/n - k (c - z_n),
+    b = -k s, k = (1/n - 1/f)/(z_f - z_n), where z = s w + c is the NDC depth of w (s, c = 2, -1
+    for the [-1, 1] range, 1, 0 for [0, 1]). Evaluated in cache-sized blocks, so a 4096 x 4096
+    float32 buffer costs two passes; a value at an infinite far plane gives inf.
+
     >>> distance_from_depth_buffer(0.5, near=1.0, far=float("inf"), api=clip_space("vulkan", reversed_z=True))
     2.0
     """
     space = clip_space(api)
-    _, (w,) = coerce([value], ["value"])
-    return distance_from_ndc_depth(_ndc_from_window(w, space), near, far, space)
+    z_near, z_far = space.ndc_depth_near_far
+    s, c = (2.0, -1.0) if space.depth_range == "negative_one_to_one" else (1.0, 0.0)
+    xp, (w, n, f) = coerce([value, near, far], ["value", "near", "far"])
+    check_near_far(xp, n, f)
+    k = (1 / n - 1 / f) / (z_far - z_near)
+    a, b = 1 / n - k * (c - z_near), -k * s
+
+    def block(w: Array, a: Array, b: Array) -> Array:
+        inverse = a + b * w
+        zero = inverse == 0
+        return xp.where(zero, float("inf"), 1 / xp.where(zero, 1.0, inverse))
+
+    return as_python(in_blocks(block, [w, a, b], tails=[0, 0, 0]))
 
 
 DEPTH_FORMATS: tuple[str, ...] = ("unorm16", "unorm24", "float32")

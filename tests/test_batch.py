@@ -126,15 +126,16 @@ def test_float32_stays_float32_within_its_precision(xp):
 def test_large_batches_evaluated_in_blocks_match_one_pass_and_name_the_global_index(monkeypatch):
     import camcal._backend as backend
 
-    n = 5 * backend.CHUNK + 17
+    block = backend.BLOCK_BYTES // (8 * 7)  # seven float64 camera fields a row
+    n = 5 * block + 17
     K, fields = random_cameras((n,), type("Lib", (), {"asarray": staticmethod(np.asarray)}))
     blocked = camcal.projection_from_intrinsics(K, 0.1, 100.0)
     back = camcal.intrinsics_from_projection(blocked, K.width, K.height)
-    monkeypatch.setattr(backend, "CHUNK", 10 * n)
+    monkeypatch.setattr(backend, "BLOCK_BYTES", 10**12)
     np.testing.assert_array_equal(blocked, camcal.projection_from_intrinsics(K, 0.1, 100.0))
     np.testing.assert_array_equal(back[0].fx, camcal.intrinsics_from_projection(blocked, K.width, K.height)[0].fx)
     monkeypatch.undo()
     bad = blocked.copy()
-    bad[4 * backend.CHUNK + 3, 1, 0] = 0.5
-    with pytest.raises(camcal.CamcalError, match=rf"got P\[{4 * backend.CHUNK + 3}\]\[1, 0\] = "):
+    bad[4 * block + 3, 1, 0] = 0.5
+    with pytest.raises(camcal.CamcalError, match=rf"got P\[{4 * block + 3}\]\[1, 0\] = "):
         camcal.intrinsics_from_projection(bad, K.width, K.height)

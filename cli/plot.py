@@ -1,0 +1,81 @@
+"""``camcal verify --plot``: per-pixel error heat maps, camcal's matrix beside a wrong one.
+
+matplotlib is imported here, lazily (only when a plot is asked for), with the headless Agg
+backend: no display is needed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from camcal.errors import CamcalError
+
+FLOOR_PX = 1e-16
+"""Errors are drawn on a log scale; the scale never starts below this."""
+
+
+def _stats(field: np.ndarray) -> str:
+    drawn = field[np.isfinite(field)]
+    if not drawn.size:
+        return "nothing drawn"
+    return f"max {drawn.max():.2g} px, mean {drawn.mean():.2g} px"
+
+
+def plot_error_fields(
+    path: str, rows: Sequence[tuple[str, Any, Any]], *, title: str, shift_px: float, tolerance_px: float,
+    quantity: str = "pixel error (px)",
+) -> None:
+    """Write ``path``: one row per (label, right field, shifted field), two heat maps each on
+    one shared log colour scale in pixels, the tolerance marked on the colour bar; NaN
+    (nothing drawn) is left blank."""
+    try:
+        import matplotlib
+    except ImportError:
+        raise CamcalError("--plot needs matplotlib: pip install matplotlib") from None
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    fields = [np.asarray(f, dtype=np.float64) for _, right, wrong in rows for f in (right, wrong)]
+    finite = np.concatenate([f[np.isfinite(f)].ravel() for f in fields])
+    positive = finite[finite > 0]
+    # The colour scale starts at the 1st percentile: a few pixels that happen to be exact
+    # would otherwise stretch it over decades that nothing else uses.
+    low = max(float(np.percentile(positive, 1)) if positive.size else 1e-9, FLOOR_PX)
+    high = max(float(finite.max()) if finite.size else 1.0, 10 * low, 10 * tolerance_px)
+    norm = LogNorm(vmin=10 ** math.floor(math.log10(low)), vmax=10 ** math.ceil(math.log10(high)))
+    colours = plt.get_cmap("viridis", 64)  # 64 levels: a smaller PNG, indistinguishable on a log scale
+    height, width = fields[0].shape
+    panel_w = 4.2
+    panel_h = max(1.6, min(6.0, panel_w * height / width)) + 0.55
+    figure, axes = plt.subplots(len(rows), 2, figsize=(2 * panel_w + 1.4, panel_h * len(rows) + 0.6),
+                                squeeze=False, layout="constrained")
+    image = None
+    for (label, right, wrong), pair in zip(rows, axes):
+        for field, ax, caption in (
+            (right, pair[0], "camcal's matrix (correct)"),
+            (wrong, pair[1], f"WRONG: K shifted by +{shift_px:g} px in cx, cy"),
+        ):
+            shown = np.clip(field, norm.vmin, None)  # NaN (nothing drawn) stays NaN: blank
+            image = ax.imshow(shown, norm=norm, cmap=colours, interpolation="nearest")
+            ax.set_title(f"{label}\n{caption}: {_stats(np.asarray(field, dtype=np.float64))}", fontsize=8)
+            ax.set_xlabel("column u (px)", fontsize=7)
+            ax.set_ylabel("row v (px)", fontsize=7)
+            ax.tick_params(labelsize=6)
+    bar = figure.colorbar(image, ax=axes, shrink=0.9, aspect=30)
+    bar.set_label(quantity, fontsize=7)
+    bar.ax.tick_params(labelsize=6)
+    bar.ax.axhline(tolerance_px, color="red", linewidth=1.5)
+    bar.ax.text(-0.2, tolerance_px, f"tolerance {tolerance_px:g} ", color="red", fontsize=6, ha="right", va="center",
+                transform=bar.ax.get_yaxis_transform())
+    figure.suptitle(title, fontsize=8)
+    try:
+        figure.savefig(path, dpi=110)
+    except OSError as error:
+        raise CamcalError(f"cannot write the plot {path!r}: {error.strerror or error}") from None
+    finally:
+        plt.close(figure)
