@@ -7,8 +7,8 @@ Each line prints camcal's time next to its reference and the ratio:
   or reading N matrices) and against a Python loop over the scalar API (timed on --loop
   cameras and scaled to N);
 - the CLI's `camcal to-gl … --json` wall time against `python -c "import numpy"`;
-- MVP construction for N posed cameras and linearizing a 4096 x 4096 depth buffer, each
-  against its memory floor;
+- MVP construction for N posed cameras and linearizing a 4096 x 4096 float32 depth buffer,
+  each against its memory floor;
 - the torch path on the CPU, and on CUDA when a GPU is present.
 """
 
@@ -78,6 +78,24 @@ def bench_conversion(n: int, loop: int, repeat: int) -> None:
          f"speed-up {looped / backward:,.0f}x, goal >= 200x")
 
 
+def bench_posed(n: int, repeat: int) -> None:
+    rng = np.random.default_rng(2)
+    K = cameras(n, rng)
+    R = camcal.rotation_from_rvec(rng.normal(size=(n, 3)))
+    t = rng.normal(size=(n, 3))
+    floor = best_of(lambda: np.full((n, 4, 4), 0.0), repeat)
+    mvp = best_of(lambda: camcal.view_projection_from_camera(K, R, t, 0.1, 100.0, api="vulkan"), repeat)
+    line(f"MVP (P · V), {n:,} posed cameras", mvp, "zero-fill (N, 4, 4) output", floor,
+         "reference; includes validating every R")
+
+
+def bench_depth(repeat: int) -> None:
+    buffer = np.random.default_rng(3).uniform(0, 1, (4096, 4096)).astype(np.float32)
+    floor = best_of(lambda: np.multiply(buffer, 1.0, dtype=np.float32), repeat)
+    linear = best_of(lambda: camcal.distance_from_depth_buffer(buffer, 0.1, 100.0), repeat)
+    line("depth buffer → metric, 4096 x 4096 f32", linear, "one pass: buffer * 1 (read+write)", floor, "reference")
+
+
 def bench_cli(repeat: int) -> None:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     command = [sys.executable, "-m", "cli", "to-gl", "--fx", "525", "--fy", "525", "--cx", "319.5", "--cy",
@@ -133,6 +151,8 @@ def main() -> None:
     args = parser.parse_args()
     print(f"camcal benchmarks: numpy {np.__version__}, {os.cpu_count()} CPUs, N = {args.cameras:,}")
     bench_conversion(args.cameras, args.loop, args.repeat)
+    bench_posed(args.cameras, args.repeat)
+    bench_depth(args.repeat)
     bench_cli(args.repeat)
     bench_torch(args.cameras, args.repeat)
 

@@ -14,7 +14,6 @@ from .depth import (
     ndc_depth_from_distance,
 )
 from .errors import CamcalError
-from .formats import Camera, Distortion, DistortionIgnoredWarning, load, load_all, save
 from .frustum import Frustum, Ortho, ortho
 from .interop import from_kornia, to_kornia
 from .intrinsics import Intrinsics, convert_pixel_convention, pixel_centre_offset
@@ -40,6 +39,18 @@ from .regions import crop_intrinsics, scale_intrinsics, tile_intrinsics
 from .verification import Verification, synthetic_points, verify
 from .view_projection import view_projection_from_camera
 from .viewport import ndc_from_pixel, pixel_from_ndc
+
+_FORMATS_NAMES = ("Camera", "Distortion", "DistortionIgnoredWarning", "load", "load_all", "save")
+
+
+def __getattr__(name: str) -> object:
+    """The calibration-file API (``camcal.load`` …) loads camcal.formats on first use."""
+    if name in _FORMATS_NAMES:
+        from . import formats
+
+        return getattr(formats, name)
+    raise AttributeError(f"module 'camcal' has no attribute {name!r}")
+
 
 __all__ = [
     "API_PRESETS",

@@ -1,13 +1,26 @@
 """The subcommands, in the order ``camcal --help`` lists them; each module has
-``register(subparsers)`` and ``run(args) -> int``."""
+``register(subparsers)`` and ``run(args) -> int``. Only the module of the subcommand being
+run is imported (``camcal --help`` and unknown commands import all of them)."""
 
 from __future__ import annotations
 
+import importlib
+from collections.abc import Sequence
 from types import ModuleType
 
-from . import convert_cmd, depth_cmd, from_camera_matrix_cmd, from_gl_cmd, info_cmd, to_gl_cmd, verify_cmd
+COMMANDS = {
+    "to-gl": "to_gl_cmd",
+    "from-gl": "from_gl_cmd",
+    "from-camera-matrix": "from_camera_matrix_cmd",
+    "depth": "depth_cmd",
+    "verify": "verify_cmd",
+    "convert": "convert_cmd",
+    "info": "info_cmd",
+}
 
 
-def modules() -> list[ModuleType]:
-    """The subcommand modules."""
-    return [to_gl_cmd, from_gl_cmd, from_camera_matrix_cmd, depth_cmd, verify_cmd, convert_cmd, info_cmd]
+def modules(argv: Sequence[str] = ()) -> list[ModuleType]:
+    """The subcommand modules needed to parse ``argv``."""
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    names = [COMMANDS[chosen]] if chosen in COMMANDS else list(COMMANDS.values())
+    return [importlib.import_module(f"cli.{name}") for name in names]

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from typing import Any
+
+from . import output
 
 
 def register(subparsers: Any) -> None:
@@ -40,14 +41,11 @@ def run(args: argparse.Namespace) -> int:
         cameras = [formats.load(args.input, args.format_in, name=args.name, image_size=size)]
     else:
         cameras = formats.load_all(args.input, args.format_in, image_size=size)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", formats.DistortionIgnoredWarning)
+    with output.distortion_warnings():
         if args.output is None:
             text = formats.dumps(cameras, args.to)
         else:
             formats.save(cameras, args.output, args.to)
-    for warning in caught:
-        print(f"camcal: warning: {warning.message}", file=sys.stderr)
     if args.output is None:
         sys.stdout.write(text)
     return 0

@@ -29,8 +29,8 @@ class _Parser(argparse.ArgumentParser):
         raise CamcalError(f"{command}: {message}" if command else message)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full ``camcal`` parser with every subcommand registered."""
+def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
+    """The ``camcal`` parser, with the subcommand of ``argv`` registered (all without one)."""
     parser = _Parser(
         prog="camcal",
         description="Camera calibration ⇄ render projection matrices (OpenGL, Vulkan, Direct3D, Metal, WebGPU). "
@@ -38,15 +38,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     subparsers.required = True
-    for module in commands.modules():
+    for module in commands.modules(argv):
         module.register(subparsers)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``camcal`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser(argv).parse_args(argv)
         return int(args.run(args))
     except CamcalError as error:
         print(f"camcal: error: {_one_line(str(error))}", file=sys.stderr)

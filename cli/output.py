@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
+import warnings
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -41,3 +44,17 @@ def plane(value: float) -> str:
 def warn(message: str) -> None:
     """One ``camcal: warning: …`` line on stderr (the result still goes to stdout)."""
     print(f"camcal: warning: {' '.join(message.split())}", file=sys.stderr)
+
+
+
+@contextlib.contextmanager
+def distortion_warnings() -> Iterator[None]:
+    """Print each :class:`~camcal.DistortionIgnoredWarning` raised inside as a warning line."""
+    from camcal.formats import DistortionIgnoredWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DistortionIgnoredWarning)
+        yield
+    for warning in caught:
+        if issubclass(warning.category, DistortionIgnoredWarning):
+            warn(str(warning.message))

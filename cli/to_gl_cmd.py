@@ -79,10 +79,9 @@ def _posed(K: camcal.Intrinsics, near: float, far: float, pixel_convention: str,
 
 def run(args: argparse.Namespace) -> int:
     K, record = options.camera_and_record(args)
-    if record is not None and record.is_distorted:
-        output.warn(f"{args.input} has lens distortion ({record.distortion.model}), which no projection matrix "
-                    "can express: render undistorted images (cv2.undistort or cv2.initUndistortRectifyMap with "
-                    "this K), or distort the rendering afterwards")
+    if record is not None:
+        with output.distortion_warnings():
+            camcal.formats.warn_distortion_ignored(record)
     space = options.clip_space(args)
     fmt = "json" if args.json else args.format
     doc = document(K, args.near, args.far, args.pixel_convention, space, args.api, args.layout,

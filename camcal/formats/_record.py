@@ -9,9 +9,12 @@ from typing import Any
 
 import numpy as np
 
+from ..conventions import ClipSpace
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
 from ..poses import check_rotation
+from ..projection import projection_from_intrinsics
+from ..view_projection import view_projection_from_camera
 
 __all__ = ["DISTORTION_MODELS", "Camera", "Distortion", "DistortionIgnoredWarning", "warn_distortion_ignored"]
 
@@ -160,6 +163,31 @@ class Camera:
     def is_distorted(self) -> bool:
         """True when the record has a distortion with a non-zero coefficient."""
         return self.distortion is not None and not self.distortion.is_zero
+
+    def projection(self, near: Any, far: Any, api: str | ClipSpace = "opengl") -> np.ndarray:
+        """The render projection matrix of this camera (:func:`camcal.projection_from_intrinsics`);
+        warns :class:`DistortionIgnoredWarning` when the lens is distorted.
+
+        >>> from camcal import Intrinsics
+        >>> Camera(Intrinsics(100.0, 100.0, 49.5, 49.5, 100, 100)).projection(1.0, 3.0)[2].tolist()
+        [0.0, 0.0, -2.0, -3.0]
+        """
+        warn_distortion_ignored(self)
+        return projection_from_intrinsics(self.intrinsics, near, far, "opencv", api)
+
+    def view_projection(self, near: Any, far: Any, api: str | ClipSpace = "opengl") -> np.ndarray:
+        """P · V of this posed camera (:func:`camcal.view_projection_from_camera`); warns as
+        :meth:`projection` does, raises :class:`CamcalError` for a record without a pose.
+
+        >>> from camcal import Intrinsics
+        >>> K = Intrinsics(100.0, 100.0, 49.5, 49.5, 100, 100)
+        >>> Camera(K, rotation=np.eye(3), translation=np.zeros(3)).view_projection(1.0, 3.0).shape
+        (4, 4)
+        """
+        if not self.has_pose:
+            raise CamcalError(f"{self.name or 'the camera'} has no pose (rotation, translation) for a view matrix")
+        warn_distortion_ignored(self)
+        return view_projection_from_camera(self.intrinsics, self.rotation, self.translation, near, far, "opencv", api)
 
 
 def warn_distortion_ignored(camera: Camera, target: str = "a projection matrix", stacklevel: int = 2) -> None:
