@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import CamcalError
 
-__all__ = ["Array", "as_python", "assemble", "coerce", "device_of", "epsilon", "first_failure", "in_blocks", "is_torch", "namespace"]
+__all__ = ["Array", "as_python", "assemble", "coerce", "device_of", "epsilon", "first_failure", "first_index", "in_blocks", "is_torch", "namespace"]
 
 Array = Any
 """A numpy array or a torch tensor (shapes are given as ``(*, ...)`` in docstrings)."""
@@ -152,16 +152,20 @@ def device_of(array: Array) -> Any:
     return array.device
 
 
+def first_index(xp: Any, bad: Array) -> tuple[int, ...]:
+    """The batch index of the first ``True`` of ``bad`` (``()`` for a scalar)."""
+    shape = tuple(bad.shape)
+    position = int(xp.nonzero(xp.reshape(bad, (-1,)))[0][0])
+    return tuple(int(i) for i in np.unravel_index(position, shape)) if shape else ()
+
+
 def first_failure(xp: Any, bad: Array, value: Array, name: str) -> str:
     """``"name[i, j] = v"`` for the first ``True`` of ``bad`` (``"name = v"`` for a scalar).
 
     A ``{}`` in ``name`` marks where the batch index goes: ``"P{}[0, 3]"`` → ``"P[7][0, 3]"``.
     """
-    shape = tuple(bad.shape)
-    flat = xp.reshape(bad, (-1,))
-    position = int(xp.nonzero(flat)[0][0])
-    index = tuple(int(i) for i in np.unravel_index(position, shape)) if shape else ()
-    shown = xp.reshape(xp.broadcast_to(value, shape), (-1,))[position]
+    index = first_index(xp, bad)
+    shown = xp.broadcast_to(value, tuple(bad.shape))[index]
     shown = float(shown.item() if hasattr(shown, "item") else shown)
     where = f"[{', '.join(map(str, index))}]" if index else ""
     label = name.format(where) if "{}" in name else name + where

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ._backend import Array, coerce
+from ._backend import Array, coerce, first_index
 from ._checks import check_choice
 from .conventions import ClipSpace, clip_space
 from .errors import CamcalError
@@ -58,12 +58,6 @@ def _check_shape(array: Array, tail: tuple[int, ...], name: str) -> None:
         raise CamcalError(f"{name} must have shape ({wanted}); got shape {tuple(array.shape)}")
 
 
-def _first_index(xp: Any, bad: Array) -> tuple[int, ...]:
-    shape = tuple(bad.shape)
-    position = int(xp.nonzero(xp.reshape(bad, (-1,)))[0][0])
-    return tuple(int(i) for i in np.unravel_index(position, shape)) if shape else ()
-
-
 def _indexed(name: str, index: tuple[int, ...]) -> str:
     return f"{name}[{', '.join(map(str, index))}]" if index else name
 
@@ -85,7 +79,7 @@ def check_rotation(R: Array, name: str = "R") -> None:
     # whole-batch tests first (one reduction each); per-matrix values only to name a failure
     if not bool(xp.all(xp.isfinite(R))):
         finite = xp.all(xp.isfinite(xp.reshape(R, (*R.shape[:-2], 9))), axis=-1)
-        raise CamcalError(f"{_indexed(name, _first_index(xp, ~finite))} must be finite")
+        raise CamcalError(f"{_indexed(name, first_index(xp, ~finite))} must be finite")
     # R Rᵀ - I entry by entry (rows r_i · r_j - δ_ij): elementwise, no batched 3x3 product
     e = [[R[..., i, k] for k in range(3)] for i in range(3)]
     tolerance = max(ROTATION_TOLERANCE, 100 * float(xp.finfo(R.dtype).eps))
@@ -94,7 +88,7 @@ def check_rotation(R: Array, name: str = "R") -> None:
         entry = xp.abs(e[i][0] * e[j][0] + e[i][1] * e[j][1] + e[i][2] * e[j][2] - (1.0 if i == j else 0.0))
         error = entry if error is None else xp.maximum(error, entry)
     if not bool(xp.all(error <= tolerance)):
-        index = _first_index(xp, ~(error <= tolerance))
+        index = first_index(xp, ~(error <= tolerance))
         raise CamcalError(f"{_indexed(name, index)} is not a rotation: max |RRᵀ - I| = "
                           f"{float(error[index]):.3g} exceeds the tolerance {tolerance:g}")
     # det R = r0 · (r1 × r2) for the rows r0, r1, r2
@@ -102,7 +96,7 @@ def check_rotation(R: Array, name: str = "R") -> None:
     det = a * (f * r - g * q) - b * (d * r - g * p) + c * (d * q - f * p)
     bad = det <= 0
     if bool(xp.any(bad)):
-        index = _first_index(xp, bad)
+        index = first_index(xp, bad)
         raise CamcalError(f"{_indexed(name, index)} is not a rotation: its determinant is "
                           f"{float(det[index]):.3g} (a reflection); a rotation has determinant +1")
 
@@ -198,7 +192,7 @@ def rotation_from_quaternion(quaternion: Array, *, scalar_first: bool = True) ->
     norm2 = xp.sum(q * q, axis=-1)
     bad = ~(xp.isfinite(norm2) & (norm2 > 0))
     if bool(xp.any(bad)):
-        raise CamcalError(f"{_indexed('quaternion', _first_index(xp, bad))} must be finite and non-zero")
+        raise CamcalError(f"{_indexed('quaternion', first_index(xp, bad))} must be finite and non-zero")
     q = q / xp.sqrt(norm2)[..., None]
     if scalar_first:
         w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
@@ -258,7 +252,7 @@ def _broadcast_rt(R: Array, t: Array) -> tuple[Any, Array, Array]:
     check_rotation(R)
     if not bool(xp.all(xp.isfinite(t))):
         bad = ~xp.all(xp.isfinite(t), axis=-1)
-        raise CamcalError(f"{_indexed('t', _first_index(xp, bad))} must be finite")
+        raise CamcalError(f"{_indexed('t', first_index(xp, bad))} must be finite")
     try:
         batch = np.broadcast_shapes(tuple(R.shape[:-2]), tuple(t.shape[:-1]))
     except ValueError:
@@ -292,7 +286,7 @@ def _split_homogeneous(T: Array, name: str) -> tuple[Any, Array, Array]:
     expected = xp.asarray([0.0, 0.0, 0.0, 1.0], dtype=T.dtype, device=getattr(T, "device", None))
     bad = ~xp.all(last == expected, axis=-1)
     if bool(xp.any(bad)):
-        index = _first_index(xp, bad)
+        index = first_index(xp, bad)
         row = [float(v) for v in last[index]]
         raise CamcalError(f"{_indexed(name, index)} must have the last row [0, 0, 0, 1]; got {row}")
     return xp, T[..., :3, :3], T[..., :3, 3]

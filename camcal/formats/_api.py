@@ -136,7 +136,7 @@ def load(path: str | os.PathLike[str], format: str | None = None, *, name: str |
     if len(cameras) > 1:
         names = [c.name for c in cameras][:10]
         raise CamcalError(f"{path}: holds {len(cameras)} cameras ({_listed(names)}"
-                          + (", ..." if len(cameras) > 10 else "") + "); pass name= or use load_all")
+                          + (", ..." if len(cameras) > 10 else "") + "); choose one by name (name=, or --name on the command line)")
     return cameras[0]
 
 

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..intrinsics import Intrinsics
+from ..errors import CamcalError
 from ._io import Source
 from ._record import Camera, Distortion
 
@@ -245,6 +246,10 @@ def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
     text = storage.releaseAndGetString()
     if camera.name is not None:
         # cv::FileStorage does not escape every string (quotes, for one): check it reads back.
-        if _name(_open(text, source)) != camera.name:
+        try:
+            stored = _name(_open(text, source))
+        except CamcalError:
+            stored = None  # the name broke the file's syntax
+        if stored != camera.name:
             source.fail(None, f"OpenCV FileStorage cannot store the camera name {camera.name!r}; rename the camera")
     return text
