@@ -50,11 +50,11 @@ class ClipSpace:
     ClipSpace(depth_range='zero_to_one', reversed_z=False, ndc_y='down', handedness='right', framebuffer_origin='top_left')
     """
 
-    depth_range: DepthRange = "negative_one_to_one"
+    depth_range: DepthRange | str = "negative_one_to_one"
     reversed_z: bool = False
-    ndc_y: NdcY = "up"
-    handedness: Handedness = "right"
-    framebuffer_origin: Origin = "bottom_left"
+    ndc_y: NdcY | str = "up"
+    handedness: Handedness | str = "right"
+    framebuffer_origin: Origin | str = "bottom_left"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "depth_range", check_choice(self.depth_range, "depth_range", DEPTH_RANGES))
@@ -112,7 +112,7 @@ def clip_space(
         "handedness": handedness,
         "framebuffer_origin": framebuffer_origin,
     }
-    return replace(base, **{k: v for k, v in overrides.items() if v is not None})
+    return replace(base, **{k: v for k, v in overrides.items() if v is not None})  # type: ignore[arg-type]
 
 
 def detect_clip_space(P: object, depth_range: str, framebuffer_origin: str | None = None) -> ClipSpace:

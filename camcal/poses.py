@@ -83,10 +83,10 @@ def check_rotation(R: Array, name: str = "R") -> None:
     # R Rᵀ - I entry by entry (rows r_i · r_j - δ_ij): elementwise, no batched 3x3 product
     e = [[R[..., i, k] for k in range(3)] for i in range(3)]
     tolerance = max(ROTATION_TOLERANCE, 100 * float(xp.finfo(R.dtype).eps))
-    error = None
+    error = xp.zeros_like(e[0][0])
     for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
         entry = xp.abs(e[i][0] * e[j][0] + e[i][1] * e[j][1] + e[i][2] * e[j][2] - (1.0 if i == j else 0.0))
-        error = entry if error is None else xp.maximum(error, entry)
+        error = xp.maximum(error, entry)
     if not bool(xp.all(error <= tolerance)):
         index = first_index(xp, ~(error <= tolerance))
         raise CamcalError(f"{_indexed(name, index)} is not a rotation: max |RRᵀ - I| = "

@@ -52,11 +52,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CamcalError as error:
         print(f"camcal: error: {_one_line(str(error))}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as error:
+        hint = _EXTRAS.get((error.name or "").split(".")[0], f"pip install {error.name}")
+        print(f"camcal: error: this needs the Python package {error.name!r}, which is not installed: {hint}",
+              file=sys.stderr)
+        return 2
     except BrokenPipeError:
         return 0
     except KeyboardInterrupt:
         print("camcal: error: interrupted", file=sys.stderr)
         return 130
+
+
+_EXTRAS = {
+    "torch": "pip install 'camcal[torch]'",
+    "kornia": "pip install 'camcal[torch]'",
+    "moderngl": "pip install 'camcal[render]'",
+    "wgpu": "pip install 'camcal[render]'",
+    "vulkan": "pip install 'camcal[render]'",
+    "matplotlib": "pip install 'camcal[render]'",
+}
 
 
 def _one_line(message: str) -> str:

@@ -207,3 +207,14 @@ def test_more_bad_input_exits_2_with_one_error_line(argv, message):
     assert result.returncode == 2 and result.stdout == ""
     lines = result.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("camcal: error: ") and message in lines[0], result.stderr
+
+
+def test_a_missing_optional_package_is_one_error_line(monkeypatch, capsys):
+    import sys as system
+
+    monkeypatch.setitem(system.modules, "yaml", None)  # import yaml now raises ModuleNotFoundError
+    monkeypatch.delitem(system.modules, "camcal.formats.ros", raising=False)
+    assert main(["info", str(ROOT / "tests" / "formats" / "fixtures" / "ost.yaml")]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith("camcal: error: this needs the Python package 'yaml'") and captured.err.count("\n") == 1
