@@ -14,7 +14,7 @@ import numpy as np
 from ._backend import Array, coerce
 from .errors import CamcalError
 from .intrinsics import Intrinsics
-from .poses import check_rotation
+from .poses import broadcast_extrinsics
 
 __all__ = ["camera_matrix_from_intrinsics", "intrinsics_from_camera_matrix"]
 
@@ -102,14 +102,6 @@ def camera_matrix_from_intrinsics(K: Intrinsics, R: Array, t: Array) -> Array:
     >>> camera_matrix_from_intrinsics(K, np.eye(3), np.zeros(3))[0]
     array([500. ,   0. , 319.5,   0. ])
     """
-    check_rotation(R)
+    _, R, t = broadcast_extrinsics(R, t)
     xp, (Km, R, t) = coerce([K.matrix(), R, t], ["K", "R", "t"])
-    if t.ndim < 1 or t.shape[-1] != 3:
-        raise CamcalError(f"t must have shape (*, 3); got shape {tuple(t.shape)}")
-    try:
-        batch = np.broadcast_shapes(tuple(R.shape[:-2]), tuple(t.shape[:-1]))
-    except ValueError:
-        raise CamcalError(f"R and t must have broadcastable batch shapes; got R of shape "
-                          f"{tuple(R.shape)} and t of shape {tuple(t.shape)}") from None
-    Rt = xp.concat([xp.broadcast_to(R, (*batch, 3, 3)), xp.broadcast_to(t[..., None], (*batch, 3, 1))], axis=-1)
-    return Km @ Rt
+    return Km @ xp.concat([R, t[..., None]], axis=-1)

@@ -28,6 +28,7 @@ from .errors import CamcalError
 __all__ = [
     "POSE_CONVENTIONS",
     "ROTATION_TOLERANCE",
+    "broadcast_extrinsics",
     "check_rotation",
     "eye_from_opencv",
     "extrinsics_from_pose",
@@ -245,7 +246,8 @@ def quaternion_from_rotation(R: Array, *, scalar_first: bool = True) -> Array:
     return xp.concat([q[..., 1:], q[..., :1]], axis=-1)
 
 
-def _broadcast_rt(R: Array, t: Array) -> tuple[Any, Array, Array]:
+def broadcast_extrinsics(R: Array, t: Array) -> tuple[Any, Array, Array]:
+    """``(xp, R, t)`` checked (shapes, a rotation, finite t) and broadcast to one batch shape."""
     xp, (R, t) = coerce([R, t], ["R", "t"])
     _check_shape(R, (3, 3), "R")
     _check_shape(t, (3,), "t")
@@ -325,7 +327,7 @@ def view_from_extrinsics(R: Array, t: Array, api: str | ClipSpace = "opengl") ->
     >>> view_from_extrinsics(np.eye(3), np.array([0.0, 0.0, 5.0])) @ np.array([0, 0, 0, 1.0])
     array([ 0.,  0., -5.,  1.])
     """
-    xp, R, t = _broadcast_rt(R, t)
+    xp, R, t = broadcast_extrinsics(R, t)
     return _homogeneous(xp, R, t) * _eye_flip(xp, R, api)[:, None] + 0.0  # + 0.0: no -0.0 entries
 
 
@@ -376,7 +378,7 @@ def pose_from_extrinsics(R: Array, t: Array, *, convention: str = "opengl") -> A
     array([ 0.,  0., -5.])
     """
     convention = check_choice(convention, "convention", POSE_CONVENTIONS)
-    xp, R, t = _broadcast_rt(R, t)
+    xp, R, t = broadcast_extrinsics(R, t)
     Rt = xp.matrix_transpose(R)
     centre = -(Rt @ t[..., None])[..., 0]
     axes = Rt * _gl_flip(xp, Rt)[:3] if convention == "opengl" else Rt
