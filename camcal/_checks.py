@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from ._backend import Array, first_failure
@@ -11,9 +11,10 @@ from .errors import CamcalError
 __all__ = ["check_choice", "check_rule"]
 
 
-def check_rule(xp: Any, ok: Array, value: Array, name: str, rule: str) -> None:
+def check_rule(xp: Any, ok: Array, value: Array | Callable[[], Array], name: str, rule: str) -> None:
     """Raise ``CamcalError("<name> must <rule>; got <name>[i] = v")`` unless ``ok`` holds
-    everywhere; the message names the first failing batch element.
+    everywhere; the message names the first failing batch element. ``value`` may be a
+    function that computes the values to show, called only when the rule fails.
 
     >>> import numpy as np
     >>> check_rule(np, np.array([True, False]), np.array([1.0, -2.0]), "fx", "be positive")
@@ -22,6 +23,8 @@ def check_rule(xp: Any, ok: Array, value: Array, name: str, rule: str) -> None:
     camcal.errors.CamcalError: fx must be positive; got fx[1] = -2.0
     """
     if not bool(xp.all(ok)):
+        if callable(value):
+            value = value()
         raise CamcalError(f"{name.format('')} must {rule}; got {first_failure(xp, ~ok, value, name)}")
 
 

@@ -142,12 +142,12 @@ def perspective_terms(
     check_rule(xp, b != 0, b, f"{name}{{}}[2, 3]", "be non-zero (near and far planes are not recoverable)")
     inverse_near = (z_near - a) / b
     inverse_far = (z_far - a) / b
-    check_rule(xp, inverse_near > 0, reciprocal(xp, inverse_near), "near",
+    check_rule(xp, inverse_near > 0, lambda: reciprocal(xp, inverse_near), "near",
                f"be positive (recovered from {name}[2, 2] and {name}[2, 3] for depth range "
                f"{space.depth_range}{', reversed' if space.reversed_z else ''})")
     # 1/far may land a few ulp below zero for an infinite or enormous far plane
     slack = 64 * epsilon(xp, P) * (xp.abs(a) + abs(z_far)) / xp.abs(b)
-    check_rule(xp, (inverse_far >= -slack) & (inverse_far < inverse_near), reciprocal(xp, inverse_far), "far",
+    check_rule(xp, (inverse_far >= -slack) & (inverse_far < inverse_near), lambda: reciprocal(xp, inverse_far), "far",
                f"be greater than near (recovered from {name}[2, 2] and {name}[2, 3])")
     near = 1 / inverse_near
     far = reciprocal(xp, xp.where(inverse_far > 0, inverse_far, 0.0))
