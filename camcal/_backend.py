@@ -85,16 +85,17 @@ def coerce(values: Sequence[object], names: Sequence[str]) -> tuple[Any, list[Ar
 
 
 def assemble(xp: Any, entries: dict[tuple[int, int], Array | float], size: tuple[int, int],
-             like: Array) -> Array:
+             like: Array, out: Array | None = None) -> Array:
     """A ``(*, m, n)`` matrix that is zero except for ``entries`` (``(row, col) -> value``).
 
-    Array entries broadcast to one batch shape; the output has ``like``'s dtype and device.
-    Writing into one preallocated output keeps a million-camera batch near the memory floor
-    and stays differentiable in torch.
+    Array entries broadcast to one batch shape; the output has ``like``'s dtype and device,
+    or is ``out`` (zero-filled, of that shape) when given. Writing into one preallocated
+    output keeps a million-camera batch near the memory floor and stays differentiable in torch.
     """
-    arrays = [e for e in entries.values() if not isinstance(e, int | float)]
-    shape = xp.broadcast_arrays(like, *arrays)[0].shape
-    out = xp.zeros((*shape, *size), dtype=like.dtype, device=device_of(like))
+    if out is None:
+        arrays = [e for e in entries.values() if not isinstance(e, int | float)]
+        shape = xp.broadcast_arrays(like, *arrays)[0].shape
+        out = xp.zeros((*shape, *size), dtype=like.dtype, device=device_of(like))
     for (row, col), value in entries.items():
         out[..., row, col] = value + 0.0  # + 0.0 turns -0.0 into 0.0
     return out
@@ -105,12 +106,15 @@ BLOCK_BYTES = 1 << 20
 and its temporaries stay in cache."""
 
 
-def in_blocks(fn: Callable[..., Any], arrays: Sequence[Array], tails: Sequence[int]) -> Any:
+def in_blocks(fn: Callable[..., Any], arrays: Sequence[Array], tails: Sequence[int],
+              output_tail: tuple[int, ...] | None = None) -> Any:
     """``fn(*arrays)``, evaluated block by block along the flattened batch for large numpy
     batches (the same result, without a pass over main memory per matrix entry).
 
     ``tails[i]`` is the number of trailing non-batch axes of ``arrays[i]`` (2 for a matrix).
-    ``fn`` returns an array or a tuple of arrays whose leading axis is the batch. Arrays of
+    ``fn`` returns an array or a tuple of arrays whose leading axis is the batch. With
+    ``output_tail`` (e.g. ``(4, 4)``) the blocks instead fill one zeroed output in place:
+    ``fn(*block, out=view)`` writes its block of the result into ``view``. Arrays of
     batch size one are passed whole; torch tensors are never split (one kernel per op suits
     the GPU). A :class:`CamcalError` in a block is raised again from the whole batch, so its
     message names the element's index in the whole batch.
@@ -131,9 +135,14 @@ def in_blocks(fn: Callable[..., Any], arrays: Sequence[Array], tails: Sequence[i
             flat.append(np.broadcast_to(a, (*batch, *a.shape[a.ndim - t:])).reshape(count, *a.shape[a.ndim - t:]))
     outputs: list[np.ndarray] = []
     single = False
+    if output_tail is not None:
+        single, outputs = True, [np.zeros((count, *output_tail), dtype=np.result_type(*arrays))]
     try:
         for start in range(0, count, rows):
             part = [a[start:start + rows] if a.ndim > t else a for a, t in zip(flat, tails, strict=True)]
+            if output_tail is not None:
+                fn(*part, out=outputs[0][start:start + rows])
+                continue
             result = fn(*part)
             single = not isinstance(result, tuple)
             results = (result,) if single else result

@@ -69,8 +69,9 @@ def depth_row(xp: Any, near: Array, far: Array, space: ClipSpace) -> tuple[Array
     return a, b
 
 
-def perspective_matrix(xp: Any, terms: PerspectiveTerms, space: ClipSpace) -> Array:
-    """The ``(*, 4, 4)`` matrix of ``terms`` in ``space`` (clip = P @ [x, y, z, 1])."""
+def perspective_matrix(xp: Any, terms: PerspectiveTerms, space: ClipSpace, out: Array | None = None) -> Array:
+    """The ``(*, 4, 4)`` matrix of ``terms`` in ``space`` (clip = P @ [x, y, z, 1]), written
+    into the zero-filled ``out`` when given."""
     h = _handedness_sign(space)
     y = 1.0 if space.ndc_y == "up" else -1.0
     a, b = depth_row(xp, terms.near, terms.far, space)
@@ -84,7 +85,7 @@ def perspective_matrix(xp: Any, terms: PerspectiveTerms, space: ClipSpace) -> Ar
         (2, 3): b,
         (3, 2): h,
     }
-    return assemble(xp, entries, (4, 4), like=terms.m00)
+    return assemble(xp, entries, (4, 4), like=terms.m00, out=out)
 
 
 _ZEROS = ((0, 3), (1, 0), (1, 3), (2, 0), (2, 1), (3, 0), (3, 1), (3, 3))

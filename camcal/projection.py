@@ -68,13 +68,14 @@ def projection_from_intrinsics(
         ["fx", "fy", "px", "py", "width", "height", "skew", "near", "far"],
     )
 
-    def block(fx: Array, fy: Array, px: Array, py: Array, w: Array, h: Array, s: Array, n: Array, f: Array) -> Array:
+    def block(fx: Array, fy: Array, px: Array, py: Array, w: Array, h: Array, s: Array, n: Array, f: Array,
+              out: Array | None = None) -> Array:
         check_near_far(xp, n, f)
         terms = PerspectiveTerms(m00=2 * fx / w, m01=(0.0 - 2 * s) / w, m02=(w - 2 * px) / w,
                                  m11=2 * fy / h, m12=(2 * py - h) / h, near=n, far=f)
-        return perspective_matrix(xp, terms, space)
+        return perspective_matrix(xp, terms, space, out)
 
-    return in_blocks(block, arrays, tails=[0] * len(arrays))
+    return in_blocks(block, arrays, tails=[0] * len(arrays), output_tail=(4, 4))
 
 
 def intrinsics_from_projection(
