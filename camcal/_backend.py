@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import CamcalError
 
-__all__ = ["Array", "as_python", "assemble", "coerce", "device_of", "epsilon", "first_failure", "first_index", "in_blocks", "is_torch", "namespace"]
+__all__ = ["Array", "as_python", "assemble", "coerce", "device_of", "epsilon", "first_failure", "first_index", "in_blocks", "is_torch", "kept", "namespace", "reciprocal"]
 
 Array = Any
 """A numpy array or a torch tensor (shapes are given as ``(*, ...)`` in docstrings)."""
@@ -184,6 +184,22 @@ def first_failure(xp: Any, bad: Array, value: Array, name: str) -> str:
 def epsilon(xp: Any, array: Array) -> float:
     """Machine epsilon of ``array``'s floating dtype."""
     return float(xp.finfo(array.dtype).eps)
+
+
+def reciprocal(xp: Any, x: Array) -> Array:
+    """1/x with 1/0 = inf, without a division-by-zero warning (and finite gradients)."""
+    zero = x == 0
+    return xp.where(zero, float("inf"), 1 / xp.where(zero, 1.0, x))
+
+
+def kept(original: object, coerced: Array) -> Any:
+    """What camcal's dataclasses keep of a field: a Python ``float`` for a number (or a
+    float64 scalar), the coerced array otherwise."""
+    if isinstance(original, int | float) or (
+        isinstance(coerced, np.ndarray) and coerced.ndim == 0 and coerced.dtype == np.float64
+    ):
+        return float(coerced)
+    return coerced
 
 
 def as_python(value: Array) -> Any:

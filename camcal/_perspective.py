@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-from ._backend import Array, assemble, coerce, device_of, epsilon
+from ._backend import Array, assemble, coerce, device_of, epsilon, reciprocal
 from ._checks import check_rule
 from .conventions import ClipSpace
 from .errors import CamcalError
@@ -47,12 +47,6 @@ def check_near_far(xp: Any, near: Array, far: Array) -> None:
     ok = far > near  # False for NaN
     check_rule(xp, ok, xp.broadcast_to(far, xp.broadcast_arrays(near, far)[0].shape), "far",
                "be greater than near (an infinite far plane is far = inf)")
-
-
-def reciprocal(xp: Any, x: Array) -> Array:
-    """1/x with 1/0 = inf, without a division-by-zero warning (and finite gradients)."""
-    zero = x == 0
-    return xp.where(zero, float("inf"), 1 / xp.where(zero, 1.0, x))
 
 
 def _handedness_sign(space: ClipSpace) -> float:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ._backend import Array, as_python, coerce, device_of, in_blocks, is_torch
+from ._backend import Array, as_python, coerce, device_of, in_blocks, is_torch, reciprocal
 from ._checks import check_choice
 from ._perspective import check_near_far
 from .conventions import ClipSpace, clip_space
@@ -63,17 +63,11 @@ def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, api: str | Clip
     """
     xp, z, n, f = _planes(ndc_depth, near, far, "ndc_depth")
     z_near, z_far = clip_space(api).ndc_depth_near_far
-    inverse = 1 / n - (z - z_near) / (z_far - z_near) * (1 / n - 1 / f)
-    zero = inverse == 0
-    return as_python(xp.where(zero, float("inf"), 1 / xp.where(zero, 1.0, inverse)))
+    return as_python(reciprocal(xp, 1 / n - (z - z_near) / (z_far - z_near) * (1 / n - 1 / f)))
 
 
 def _window_from_ndc(z: Array, space: ClipSpace) -> Array:
     return (z + 1) / 2 if space.depth_range == "negative_one_to_one" else z
-
-
-def _ndc_from_window(w: Array, space: ClipSpace) -> Array:
-    return 2 * w - 1 if space.depth_range == "negative_one_to_one" else w
 
 
 def depth_buffer_from_distance(distance: Any, near: Any, far: Any, api: str | ClipSpace = "opengl") -> Array:
@@ -107,9 +101,7 @@ def distance_from_depth_buffer(value: Any, near: Any, far: Any, api: str | ClipS
     a, b = 1 / n - k * (c - z_near), -k * s
 
     def block(w: Array, a: Array, b: Array) -> Array:
-        inverse = a + b * w
-        zero = inverse == 0
-        return xp.where(zero, float("inf"), 1 / xp.where(zero, 1.0, inverse))
+        return reciprocal(xp, a + b * w)
 
     return as_python(in_blocks(block, [w, a, b], tails=[0, 0, 0]))
 

@@ -10,9 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from ._backend import Array, assemble, coerce, epsilon
+from ._backend import Array, assemble, coerce, epsilon, kept
 from ._checks import check_rule
 from ._perspective import PerspectiveTerms, check_near_far, perspective_matrix, perspective_terms
 from .conventions import ClipSpace, clip_space
@@ -21,17 +19,6 @@ from .errors import CamcalError
 __all__ = ["Frustum", "Ortho", "ortho"]
 
 _NAMES = ("left", "right", "bottom", "top", "near", "far")
-
-
-def _store(values: dict[str, Array], originals: list[object]) -> dict[str, Any]:
-    """Scalars as Python floats, arrays as arrays (what the dataclasses keep)."""
-    kept = {}
-    for (name, value), original in zip(values.items(), originals, strict=True):
-        scalar = isinstance(original, int | float) or (
-            isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype == np.float64
-        )
-        kept[name] = float(value) if scalar else value
-    return kept
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,8 +43,8 @@ class _Volume:
         check_rule(xp, l != r, xp.broadcast_arrays(l, r)[0], "left", "differ from right")
         check_rule(xp, b != t, xp.broadcast_arrays(b, t)[0], "bottom", "differ from top")
         self._check_planes(xp, values["near"], values["far"])
-        for name, value in _store(values, originals).items():
-            object.__setattr__(self, name, value)
+        for (name, value), original in zip(values.items(), originals, strict=True):
+            object.__setattr__(self, name, kept(original, value))
 
     def _check_planes(self, xp: Any, near: Array, far: Array) -> None:
         raise NotImplementedError

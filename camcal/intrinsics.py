@@ -8,9 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any, Literal
 
-import numpy as np
-
-from ._backend import Array, assemble, coerce
+from ._backend import Array, assemble, coerce, kept
 from ._checks import check_choice, check_rule
 from .errors import CamcalError
 
@@ -91,7 +89,9 @@ class Intrinsics:
         for name, original in zip(names, given, strict=True):
             if isinstance(original, bool):
                 raise CamcalError(f"{name} must be a number; got {original!r}")
-            object.__setattr__(self, name, _stored(original, values[name], name))
+            value = kept(original, values[name])
+            object.__setattr__(self, name, int(value) if name in ("width", "height") and isinstance(value, float)
+                               else value)
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
@@ -118,6 +118,7 @@ class Intrinsics:
         K[1, 0], K[2, 0], K[2, 1] must be zero.
 
         >>> import numpy as np
+        >>> import numpy as np
         >>> Intrinsics.from_matrix(np.array([[800, 0, 320], [0, 810, 240], [0, 0, 1]]), 640, 480).fy
         810.0
         """
@@ -132,16 +133,6 @@ class Intrinsics:
             check_rule(xp, entry == 0, entry, f"K{{}}[{i}, {j}]", "be zero in a pinhole camera matrix")
         return cls(fx=K[..., 0, 0], fy=K[..., 1, 1], cx=K[..., 0, 2], cy=K[..., 1, 2],
                    width=width, height=height, skew=K[..., 0, 1])
-
-
-def _stored(original: object, coerced: Array, name: str) -> Any:
-    """What a field keeps: scalars as Python numbers (sizes as ``int``), arrays as arrays."""
-    if isinstance(original, int | float) or (
-        isinstance(coerced, np.ndarray) and coerced.ndim == 0 and coerced.dtype == np.float64
-    ):
-        number = float(coerced)
-        return int(number) if name in ("width", "height") else number
-    return coerced
 
 
 def convert_pixel_convention(K: Intrinsics, source: str, target: str) -> Intrinsics:

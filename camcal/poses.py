@@ -30,6 +30,7 @@ __all__ = [
     "ROTATION_TOLERANCE",
     "broadcast_extrinsics",
     "check_rotation",
+    "check_shape",
     "eye_from_opencv",
     "extrinsics_from_pose",
     "extrinsics_from_view",
@@ -53,7 +54,8 @@ enough to reject anything that is not meant to be a rotation."""
 _SMALL_ANGLE_SQUARED = 1e-8
 
 
-def _check_shape(array: Array, tail: tuple[int, ...], name: str) -> None:
+def check_shape(array: Array, tail: tuple[int, ...], name: str) -> None:
+    """Raise :class:`CamcalError` unless ``array`` has shape ``(*, *tail)``, quoting the shape received."""
     if array.ndim < len(tail) or tuple(array.shape[array.ndim - len(tail):]) != tail:
         wanted = ", ".join(("*", *map(str, tail)))
         raise CamcalError(f"{name} must have shape ({wanted}); got shape {tuple(array.shape)}")
@@ -76,7 +78,7 @@ def check_rotation(R: Array, name: str = "R") -> None:
     camcal.errors.CamcalError: R is not a rotation: its determinant is -1 (a reflection); a rotation has determinant +1
     """
     xp, (R,) = coerce([R], [name])
-    _check_shape(R, (3, 3), name)
+    check_shape(R, (3, 3), name)
     # whole-batch tests first (one reduction each); per-matrix values only to name a failure
     if not bool(xp.all(xp.isfinite(R))):
         finite = xp.all(xp.isfinite(xp.reshape(R, (*R.shape[:-2], 9))), axis=-1)
@@ -132,7 +134,7 @@ def rotation_from_rvec(rvec: Array) -> Array:
            [ 0.,  0.,  1.]])
     """
     xp, (r,) = coerce([rvec], ["rvec"])
-    _check_shape(r, (3,), "rvec")
+    check_shape(r, (3,), "rvec")
     theta2 = xp.sum(r * r, axis=-1)
     small = theta2 < _SMALL_ANGLE_SQUARED
     theta = xp.sqrt(xp.where(small, xp.ones_like(theta2), theta2))
@@ -189,7 +191,7 @@ def rotation_from_quaternion(quaternion: Array, *, scalar_first: bool = True) ->
            [ 0.,  0.,  1.]])
     """
     xp, (q,) = coerce([quaternion], ["quaternion"])
-    _check_shape(q, (4,), "quaternion")
+    check_shape(q, (4,), "quaternion")
     norm2 = xp.sum(q * q, axis=-1)
     bad = ~(xp.isfinite(norm2) & (norm2 > 0))
     if bool(xp.any(bad)):
@@ -249,8 +251,8 @@ def quaternion_from_rotation(R: Array, *, scalar_first: bool = True) -> Array:
 def broadcast_extrinsics(R: Array, t: Array) -> tuple[Any, Array, Array]:
     """``(xp, R, t)`` checked (shapes, a rotation, finite t) and broadcast to one batch shape."""
     xp, (R, t) = coerce([R, t], ["R", "t"])
-    _check_shape(R, (3, 3), "R")
-    _check_shape(t, (3,), "t")
+    check_shape(R, (3, 3), "R")
+    check_shape(t, (3,), "t")
     check_rotation(R)
     if not bool(xp.all(xp.isfinite(t))):
         bad = ~xp.all(xp.isfinite(t), axis=-1)
@@ -283,7 +285,7 @@ def _eye_flip(xp: Any, like: Array, api: str | ClipSpace) -> Array:
 
 def _split_homogeneous(T: Array, name: str) -> tuple[Any, Array, Array]:
     xp, (T,) = coerce([T], [name])
-    _check_shape(T, (4, 4), name)
+    check_shape(T, (4, 4), name)
     last = T[..., 3, :]
     expected = xp.asarray([0.0, 0.0, 0.0, 1.0], dtype=T.dtype, device=getattr(T, "device", None))
     bad = ~xp.all(last == expected, axis=-1)

@@ -13,9 +13,8 @@ from typing import Any
 
 from ._backend import Array, coerce, in_blocks
 from .conventions import ClipSpace, clip_space
-from .errors import CamcalError
 from .intrinsics import Intrinsics
-from .poses import check_rotation, eye_from_opencv
+from .poses import check_rotation, check_shape, eye_from_opencv
 from .projection import projection_from_intrinsics
 
 __all__ = ["view_projection_from_camera"]
@@ -46,10 +45,8 @@ def view_projection_from_camera(
     names = ["fx", "fy", "cx", "cy", "width", "height", "skew", "near", "far", "R", "t"]
     xp, arrays = coerce([K.fx, K.fy, K.cx, K.cy, K.width, K.height, K.skew, near, far, R, t], names)
     R, t = arrays[-2], arrays[-1]
-    if R.ndim < 2 or tuple(R.shape[-2:]) != (3, 3):
-        raise CamcalError(f"R must have shape (*, 3, 3); got shape {tuple(R.shape)}")
-    if t.ndim < 1 or t.shape[-1] != 3:
-        raise CamcalError(f"t must have shape (*, 3); got shape {tuple(t.shape)}")
+    check_shape(R, (3, 3), "R")
+    check_shape(t, (3,), "t")
 
     def block(fx: Array, fy: Array, cx: Array, cy: Array, w: Array, h: Array, s: Array, n: Array, f: Array,
               R: Array, t: Array) -> Array:

@@ -85,8 +85,8 @@ def camera_and_record(args: argparse.Namespace) -> tuple[camcal.Intrinsics, camc
     missing = [f"--{name}" for name in CAMERA_FIELDS if getattr(args, name) is None]
     if missing:
         raise CamcalError(f"the camera needs {', '.join(missing)} (or --input FILE)")
-    K = camcal.Intrinsics(fx=args.fx, fy=args.fy, cx=args.cx, cy=args.cy, width=_size(args.width, "width"),
-                          height=_size(args.height, "height"), skew=args.skew)
+    K = camcal.Intrinsics(fx=args.fx, fy=args.fy, cx=args.cx, cy=args.cy, width=_size(args.width),
+                          height=_size(args.height), skew=args.skew)
     return K, None
 
 
@@ -130,7 +130,7 @@ def pose(args: argparse.Namespace, record: camcal.Camera | None) -> tuple[np.nda
     return None
 
 
-def _size(value: float, name: str) -> int | float:
+def _size(value: float) -> int | float:
     return int(value) if math.isfinite(value) and value.is_integer() else value
 
 

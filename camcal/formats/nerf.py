@@ -77,19 +77,20 @@ def _intrinsics(values: dict[str, Any], source: Source, where: str,
         width, height = image_size
     else:
         source.fail(key("w" if "w" not in values else "h"), "missing; pass image_size=(width, height)")
-    if "fl_x" in values:
-        fx = source.number(values["fl_x"], key("fl_x"))
-    elif "camera_angle_x" in values:
-        fx = _angle_focal(width, source.number(values["camera_angle_x"], key("camera_angle_x")), source,
-                          key("camera_angle_x"))
-    else:
+    def focal(axis: str, size: float) -> float | None:
+        """fl_<axis>, else from camera_angle_<axis>, else None."""
+        if f"fl_{axis}" in values:
+            return source.number(values[f"fl_{axis}"], key(f"fl_{axis}"))
+        angle = f"camera_angle_{axis}"
+        if angle in values:
+            return _angle_focal(size, source.number(values[angle], key(angle)), source, key(angle))
+        return None
+
+    fx = focal("x", width)
+    if fx is None:
         source.fail(key("fl_x"), "missing (and no camera_angle_x)")
-    if "fl_y" in values:
-        fy = source.number(values["fl_y"], key("fl_y"))
-    elif "camera_angle_y" in values:
-        fy = _angle_focal(height, source.number(values["camera_angle_y"], key("camera_angle_y")), source,
-                          key("camera_angle_y"))
-    else:
+    fy = focal("y", height)
+    if fy is None:
         fy = fx
     cx = source.number(values["cx"], key("cx")) if "cx" in values else width / 2
     cy = source.number(values["cy"], key("cy")) if "cy" in values else height / 2
