@@ -382,7 +382,12 @@ def read_bytes(path: str | os.PathLike[str], limit: int | None = None) -> bytes:
     stream = open_regular(path, limit)
     try:
         with stream:
-            data = stream.read(limit + 1)
+            # Read what fstat promises plus one byte, then the rest only if the file grew: a
+            # read(limit + 1) would allocate the whole limit (256 MiB) for any small file.
+            want = min(os.fstat(stream.fileno()).st_size, limit) + 1
+            data = stream.read(want)
+            if len(data) == want:  # it grew since fstat
+                data += stream.read(limit + 1 - len(data))
     except OSError as error:
         source.fail(None, f"cannot be read: {error.strerror or error}")
     if len(data) > limit:  # grew while we read it

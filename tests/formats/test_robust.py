@@ -419,3 +419,19 @@ def test_writing_refuses_special_files_and_follows_links(tmp_path):
     formats.save(camera, link, "opencv")
     assert link.is_symlink()
     assert formats.load(target).intrinsics.fx == 500.0
+
+
+def test_reading_a_small_file_allocates_about_its_size(tmp_path):
+    """read_text reads what the file holds, not the MAX_FILE_BYTES cap (a read(limit + 1)
+    would allocate the whole cap for every calibration file)."""
+    import tracemalloc
+
+    path = tmp_path / "small.json"
+    path.write_text('{"fx": 500}')
+    tracemalloc.start()
+    try:
+        assert read_text(path) == '{"fx": 500}'
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 1 << 20
