@@ -58,12 +58,11 @@ def _text(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _distortion_fields(camera: Any) -> dict[str, Any]:
+def _distortion_fields(distortion: Any) -> dict[str, Any]:
     """``distortion_in_file`` (does the file store a distortion model at all) and
-    ``distortion_all_zero`` (it does, and every coefficient is zero), from the record:
-    ``camera.distortion is None`` means the file has none; a reader that knows where the
+    ``distortion_all_zero`` (it does, and every coefficient is zero), from a camera's
+    distortion: ``None`` means the file has none; a reader that knows where the
     coefficients came from may set ``distortion.source`` (shown as given)."""
-    distortion = camera.distortion
     return {
         "distortion_in_file": distortion is not None,
         "distortion_all_zero": distortion is not None and not any(distortion.coefficients),
@@ -89,16 +88,16 @@ def run(args: argparse.Namespace) -> int:
     format_name = args.format_in or formats.detect_format(args.file)
     cameras = formats.load_batch(args.file, format_name, image_size=size)  # arrays; describe once per camera
     summaries = cameras.describe()
-    for i, (camera, summary) in enumerate(zip(cameras, summaries, strict=True)):
-        summary |= _distortion_fields(camera)
-        try:
-            output.check_finite(summary)
-        except output.NonFiniteResult as error:
-            K = camera.intrinsics
-            raise CamcalError(
-                f"{args.file}: camera {i}: its {error.where} is {error.value!r} for fx = {K.fx!r}, "
-                f"fy = {K.fy!r}: the intrinsics are out of the range camcal computes in"
-            ) from None
+    assert cameras.groups is not None
+    fields = [_distortion_fields(distortion) for distortion in cameras.distortions]
+    for summary, group in zip(summaries, cameras.groups.tolist(), strict=True):
+        summary |= fields[group]
+    for i, error in output.non_finite(summaries):
+        K = cameras[i].intrinsics
+        raise CamcalError(
+            f"{args.file}: camera {i}: its {error.where} is {error.value!r} for fx = {K.fx!r}, "
+            f"fy = {K.fy!r}: the intrinsics are out of the range camcal computes in"
+        )
     if args.json:
         output.emit_json({"file": str(args.file), "format": format_name, "cameras": summaries})
         return 0

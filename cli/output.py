@@ -53,10 +53,32 @@ def check_finite(document: Any, where: str = "") -> None:
         raise NonFiniteResult(where or "a result", float(document))
 
 
+def non_finite(documents: list[Any]) -> Iterator[tuple[int, NonFiniteResult]]:
+    """``(i, error)`` for each of ``documents`` (JSON-ready: dicts, lists, floats, ``None``)
+    that holds a non-finite number; one C-speed ``json.dumps`` pass when all are finite.
+
+    >>> [(i, e.where) for i, e in non_finite([{"a": 1.0}, {"a": [0.0, float("nan")]}])]
+    [(1, 'a[1]')]
+    """
+    try:
+        json.dumps(documents, allow_nan=False)
+        return
+    except ValueError:
+        pass
+    for i, document in enumerate(documents):
+        try:
+            check_finite(document)
+        except NonFiniteResult as error:
+            yield i, error
+
+
 def dumps(document: Any) -> str:
-    """Strict RFC 8259 JSON (no NaN or Infinity tokens: :func:`check_finite` first)."""
-    check_finite(document)
-    return json.dumps(document, indent=2, allow_nan=False)
+    """Strict RFC 8259 JSON (no NaN or Infinity tokens: :func:`check_finite` names the first)."""
+    try:
+        return json.dumps(document, indent=2, allow_nan=False)
+    except ValueError:
+        check_finite(document)
+        raise
 
 
 def emit(text: str, document: Any = None) -> None:

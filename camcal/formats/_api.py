@@ -26,7 +26,7 @@ from . import (
     ros,
     ros_ini,
 )
-from ._io import Source, excerpt, read_text, write_atomic
+from ._io import Source, excerpt, read_text, sniffing, write_atomic
 from ._record import Camera, camera_records
 
 __all__ = ["FORMATS", "WRITABLE_FORMATS", "detect_format", "dumps", "load", "load_all", "save"]
@@ -68,7 +68,8 @@ def detect_format(path: str | os.PathLike[str], text: str | None = None) -> str:
         text = read_text(p)
     suffix = p.suffix.lower()
     candidates = [name for name, module in _MODULES.items() if suffix in module.SUFFIXES] or list(_MODULES)
-    matches = [name for name in candidates if _MODULES[name].sniff(p, text)]
+    with sniffing():
+        matches = [name for name in candidates if _MODULES[name].sniff(p, text)]
     if len(matches) == 1:
         return matches[0]
     source = Source(p)

@@ -346,35 +346,33 @@ class CameraBatch:
         >>> CameraBatch.from_cameras([one, one]).describe()[1]["fov_horizontal_deg"] > 65.2
         True
         """
-        from ._describe import describe
+        from ._describe import camera_centres, describe
 
         assert self.groups is not None
-        columns = [np.asarray(getattr(self.intrinsics, f)).tolist() for f in _FIELDS]
-        groups = self.groups.tolist()
-        shared: dict[tuple[Any, ...], dict[str, Any]] = {}
-        out = []
-        for i, record in enumerate(self):
-            key = (groups[i], *(column[i] for column in columns))
-            if key not in shared:
-                shared[key] = describe(
-                    _validated(
-                        Camera,
-                        intrinsics=record.intrinsics,
-                        distortion=record.distortion,
-                        rotation=None,
-                        translation=None,
-                        name=None,
-                        source_format=record.source_format,
-                    )
+        assert self.names is not None
+        keys = np.column_stack([self.groups, *(np.asarray(getattr(self.intrinsics, f)) for f in _FIELDS)])
+        _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        shared = [
+            describe(
+                Camera(
+                    _one(self.intrinsics, int(i)),
+                    self.distortions[int(self.groups[i])],
+                    source_format=self.source_format,
                 )
-            summary = dict(shared[key])
+            )
+            for i in first
+        ]
+        centres: list[Any] = [None] * len(self)
+        if self.rotations is not None and self.translations is not None:
+            centres = camera_centres(self.rotations, self.translations).tolist()
+        out = []
+        for k, name, centre in zip(inverse.reshape(-1).tolist(), self.names, centres, strict=True):
+            summary = shared[k] | {"name": name, "principal_point_offset": list(shared[k]["principal_point_offset"])}
             if summary["distortion_coefficients"] is not None:
                 summary["distortion_coefficients"] = dict(summary["distortion_coefficients"])
-            summary["principal_point_offset"] = list(summary["principal_point_offset"])
-            summary["name"] = record.name
-            if record.has_pose:
+            if centre is not None:
                 summary["has_pose"] = True
-                summary["camera_centre"] = (-(record.rotation.T @ record.translation)).tolist()  # type: ignore[union-attr]
+                summary["camera_centre"] = centre
             out.append(summary)
         return out
 

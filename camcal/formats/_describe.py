@@ -9,7 +9,7 @@ import numpy as np
 
 from ._record import Camera
 
-__all__ = ["describe"]
+__all__ = ["camera_centres", "describe"]
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
@@ -70,5 +70,16 @@ def describe(camera: Camera) -> dict[str, Any]:
         "has_pose": camera.has_pose,
     }
     if camera.rotation is not None and camera.translation is not None:
-        summary["camera_centre"] = (-(camera.rotation.T @ camera.translation) + 0.0).tolist()  # + 0.0: no -0
+        summary["camera_centre"] = camera_centres(camera.rotation, camera.translation).tolist()
     return summary
+
+
+def camera_centres(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Camera positions in world coordinates, C = -Rᵀ t, shape (..., 3) from R (..., 3, 3) and
+    t (..., 3): the same element-wise sums for one camera and for a batch, so both give the
+    same bits; never -0.
+
+    >>> camera_centres(np.eye(3), np.array([1.0, -2.0, 0.0])).tolist()
+    [-1.0, 2.0, 0.0]
+    """
+    return -(R[..., 0, :] * t[..., 0, None] + R[..., 1, :] * t[..., 1, None] + R[..., 2, :] * t[..., 2, None]) + 0.0

@@ -21,7 +21,7 @@ import os
 import re
 import stat
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any, NoReturn, TypeVar
 
@@ -510,15 +510,34 @@ def load_json_object(text: str, source: Source) -> dict[str, Any]:
     return document
 
 
+_SNIFFED: list[tuple[str, dict[str, Any] | None]] = []  # inside sniffing(): the last text and its object
+
+
+@contextlib.contextmanager
+def sniffing() -> Iterator[None]:
+    """While format detection runs, :func:`json_object` parses a text once for all the
+    sniffers that ask (a 100,000-frame transforms.json is 60 MB); forgotten afterwards."""
+    _SNIFFED.append(("", None))
+    try:
+        yield
+    finally:
+        _SNIFFED.clear()
+
+
 def json_object(text: str) -> dict[str, Any] | None:
     """The JSON object that ``text`` holds, or ``None`` when it holds something else (sniffing)."""
-    if not text.lstrip().startswith("{"):
-        return None
-    try:
-        document = json.loads(text, parse_int=_json_integer)
-    except (ValueError, RecursionError):
-        return None
-    return document if isinstance(document, dict) else None
+    if _SNIFFED and _SNIFFED[-1][0] is text:
+        return _SNIFFED[-1][1]
+    document: Any = None
+    if text.lstrip().startswith("{"):
+        try:
+            document = json.loads(text, parse_int=_json_integer)
+        except (ValueError, RecursionError):
+            document = None
+    result = document if isinstance(document, dict) else None
+    if _SNIFFED:
+        _SNIFFED[-1] = (text, result)
+    return result
 
 
 # -- a set of files, all or nothing (COLMAP models) ---------------------------------------------

@@ -225,3 +225,39 @@ def test_batch_describe_is_describe_per_record(path):
     except CamcalError:
         return
     assert batch.describe() == [formats.describe(c) for c in batch]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.integers(0, 2),  # which of three cameras (shared intrinsics, some distorted)
+            st.lists(st.floats(-1e6, 1e6), min_size=3, max_size=3),
+            st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+        ),
+        min_size=1,
+        max_size=12,
+    )
+)
+def test_batch_describe_equals_describe_per_record_bit_for_bit(entries):
+    """describe() of a batch (intrinsic part once per distinct camera, camera centres as one
+    array) is what describe() gives record by record, camera centres to the last bit."""
+    from camcal.rotations import rotation_from_rvec
+
+    lenses = [
+        (Intrinsics(500.0, 510.0, 319.5, 239.5, 640, 480), None),
+        (Intrinsics(900.0, 900.0, 600.0, 400.0, 1200, 800, 0.5), Distortion("plumb_bob", (0.1, -0.01, 0.0, 0.0, 0.0))),
+        (Intrinsics(500.0, 510.0, 319.5, 239.5, 640, 480), Distortion("plumb_bob", (0.0,) * 5)),
+    ]
+    cameras = [
+        Camera(
+            lenses[k][0],
+            lenses[k][1],
+            rotation=np.asarray(rotation_from_rvec(np.array(r))),
+            translation=np.array(t),
+            name=f"image {i}",
+        )
+        for i, (k, t, r) in enumerate(entries)
+    ]
+    batch = CameraBatch.from_cameras(cameras)
+    assert repr(batch.describe()) == repr([formats.describe(c) for c in cameras])  # repr: -0.0 is not 0.0
