@@ -23,7 +23,7 @@ from ..errors import CamcalError
 from ..intrinsics import Intrinsics
 from ..projection import projection_from_intrinsics
 from ..view_projection import view_projection_from_camera
-from ._record import Camera, Distortion, DistortionIgnoredWarning, camera_records
+from ._record import Camera, Distortion, DistortionIgnoredWarning, camera_records, read_only
 
 __all__ = ["CameraBatch", "load_batch"]
 
@@ -34,9 +34,7 @@ def _column(value: Any, n: int | None, name: str) -> np.ndarray:
     array = np.asarray(value, dtype=np.float64)
     if n is not None:
         array = np.broadcast_to(array, (n,))
-    array = np.array(array, dtype=np.float64)
-    array.setflags(write=False)
-    return array
+    return read_only(np.array(array, dtype=np.float64))
 
 
 def _batch_intrinsics(K: Any, name: str, n: int | None = None) -> Intrinsics:
@@ -57,9 +55,7 @@ def _ids(value: Any, n: int, name: str) -> np.ndarray | None:
     array = np.asarray(value)
     if array.shape != (n,) or not np.issubdtype(array.dtype, np.integer):
         raise CamcalError(f"{name} must be integers of shape ({n},); got {array.dtype} of shape {array.shape}")
-    array = np.array(array, dtype=np.int64)
-    array.setflags(write=False)
-    return array
+    return read_only(np.array(array, dtype=np.int64))
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,10 +123,8 @@ class CameraBatch:
             if not finite.all():
                 i = int(np.argmax(~finite))
                 raise CamcalError(f"translations must be finite; got translations[{i}] = {t[i].tolist()}")
-            R.setflags(write=False)
-            t.setflags(write=False)
-            object.__setattr__(self, "rotations", R)
-            object.__setattr__(self, "translations", t)
+            object.__setattr__(self, "rotations", read_only(R))
+            object.__setattr__(self, "translations", read_only(t))
         names = (None,) * n if self.names is None else tuple(self.names)
         if len(names) != n:
             raise CamcalError(f"names must have {n} entries; got {len(names)}")
@@ -159,15 +153,13 @@ class CameraBatch:
                 raise CamcalError(
                     f"groups must index distortions (0..{len(distortions) - 1}); got groups[{i}] = {int(groups[i])}"
                 )
-        groups.setflags(write=False)
-        object.__setattr__(self, "groups", groups)
+        object.__setattr__(self, "groups", read_only(groups))
         object.__setattr__(self, "ids", _ids(self.ids, n, "ids"))
         if self.quaternions is not None:
             q = np.array(self.quaternions, dtype=np.float64)
             if q.shape != (n, 4) or self.rotations is None:
                 raise CamcalError(f"quaternions must have shape ({n}, 4) and come with rotations; got {q.shape}")
-            q.setflags(write=False)
-            object.__setattr__(self, "quaternions", q)
+            object.__setattr__(self, "quaternions", read_only(q))
         if self.group_models is not None:
             models = tuple(self.group_models)
             if len(models) != len(distortions) or not all(isinstance(m, str) for m in models):

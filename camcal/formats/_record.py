@@ -28,6 +28,7 @@ __all__ = [
     "UnreadDataWarning",
     "camera_records",
     "check_name",
+    "read_only",
     "warn_distortion_ignored",
 ]
 
@@ -166,18 +167,6 @@ class Distortion:
         return dict(zip(DISTORTION_MODELS[self.model], self.coefficients, strict=True))
 
 
-def _frozen_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
-    try:
-        array = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise CamcalError(f"{name} must be an array of numbers; got {_excerpt(value)}") from None
-    check_shape(array, shape, name, batched=False)
-    if not np.all(np.isfinite(array)):
-        raise CamcalError(f"{name} must be finite; got {array.tolist()}")
-    array.setflags(write=False)
-    return array
-
-
 @dataclass(frozen=True, eq=False)
 class Camera:
     """One calibrated camera as a file describes it.
@@ -293,6 +282,28 @@ class Camera:
         return view_projection_from_camera(
             self.intrinsics, self.rotation, self.translation, near, far, pixel_convention="opencv", api=api
         )
+
+
+def read_only(array: np.ndarray) -> np.ndarray:
+    """``array``, made read-only: the arrays a frozen record or batch holds are its own copies
+    and cannot change under it.
+
+    >>> read_only(np.zeros(2)).flags.writeable
+    False
+    """
+    array.setflags(write=False)
+    return array
+
+
+def _frozen_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise CamcalError(f"{name} must be an array of numbers; got {_excerpt(value)}") from None
+    check_shape(array, shape, name, batched=False)
+    if not np.all(np.isfinite(array)):
+        raise CamcalError(f"{name} must be finite; got {array.tolist()}")
+    return read_only(array)
 
 
 def camera_records(cameras: Camera | Sequence[Camera], empty: str) -> list[Camera]:
