@@ -348,17 +348,13 @@ class CameraBatch:
         for i, record in enumerate(self):
             key = (groups[i], *(column[i] for column in columns))
             if key not in shared:
-                shared[key] = describe(
-                    _validated(
-                        Camera,
-                        intrinsics=record.intrinsics,
-                        distortion=record.distortion,
-                        rotation=None,
-                        translation=None,
-                        name=None,
-                        source_format=record.source_format,
-                    )
+                unposed = _validated(
+                    Camera,
+                    intrinsics=record.intrinsics,
+                    distortion=record.distortion,
+                    source_format=record.source_format,
                 )
+                shared[key] = describe(unposed)
             summary = dict(shared[key])
             if summary["distortion_coefficients"] is not None:
                 summary["distortion_coefficients"] = dict(summary["distortion_coefficients"])

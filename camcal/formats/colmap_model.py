@@ -14,6 +14,7 @@ cy on reading and adds it on writing; the pose is world → camera in OpenCV cam
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,7 +23,7 @@ from ..errors import CamcalError
 from ..intrinsics import Intrinsics
 from ..rotations import rotation_from_quaternion
 from ._io import Source
-from ._record import Camera, Distortion
+from ._record import DISTORTION_MODELS, Camera, Distortion
 
 if TYPE_CHECKING:
     from ._batch import CameraBatch
@@ -57,20 +58,18 @@ UNSUPPORTED_MODELS: dict[int, str] = {
 }
 """COLMAP 3.12+ / 4.x models that have no OpenCV distortion equivalent in camcal."""
 
-_DISTORTION: dict[str, tuple[str, int] | None] = {
-    # model → (camcal distortion model, number of coefficients it has); None: a pinhole.
-    "SIMPLE_PINHOLE": None,
-    "PINHOLE": None,
-    "SIMPLE_RADIAL": ("plumb_bob", 5),
-    "RADIAL": ("plumb_bob", 5),
-    "OPENCV": ("plumb_bob", 5),
-    "FULL_OPENCV": ("rational_polynomial", 8),
-    "OPENCV_FISHEYE": ("equidistant", 4),
-    "SIMPLE_RADIAL_FISHEYE": ("equidistant", 4),
-    "RADIAL_FISHEYE": ("equidistant", 4),
-    "FOV": ("fov", 1),
-    "THIN_PRISM_FISHEYE": ("thin_prism_fisheye", 8),
+_DISTORTED_MODELS: dict[str, tuple[str, ...]] = {
+    # camcal distortion model → the COLMAP models whose parameters after f (or fx, fy), cx,
+    # cy are its leading coefficients in order, the rest 0 (SIMPLE_RADIAL's k is k1 of
+    # plumb_bob, OPENCV's k1 k2 p1 p2 are plumb_bob with k3 = 0). SIMPLE_PINHOLE and PINHOLE
+    # have no distortion.
+    "plumb_bob": ("SIMPLE_RADIAL", "RADIAL", "OPENCV"),
+    "rational_polynomial": ("FULL_OPENCV",),
+    "equidistant": ("OPENCV_FISHEYE", "SIMPLE_RADIAL_FISHEYE", "RADIAL_FISHEYE"),
+    "fov": ("FOV",),
+    "thin_prism_fisheye": ("THIN_PRISM_FISHEYE",),
 }
+_DISTORTION = {model: kind for kind, models in _DISTORTED_MODELS.items() for model in models}
 
 QUATERNION_TOLERANCE = 1e-3
 """Largest accepted | ||q|| - 1 | of an image quaternion. COLMAP writes unit quaternions with
@@ -102,16 +101,10 @@ def camera_from_params(
         where, lambda: Intrinsics(fx=fx, fy=fy, cx=p["cx"] - OFFSET, cy=p["cy"] - OFFSET, width=width, height=height)
     )
     distortion = None
-    spec = _DISTORTION[model]
-    if spec is not None:
-        kind, count = spec
+    kind = _DISTORTION.get(model)
+    if kind is not None:
         rest = [p[n] for n in names if n not in ("f", "fx", "fy", "cx", "cy")]
-        if model in ("SIMPLE_RADIAL", "RADIAL", "SIMPLE_RADIAL_FISHEYE", "RADIAL_FISHEYE"):
-            values = rest + [0.0] * (count - len(rest))
-        elif model == "OPENCV":
-            values = [*rest, 0.0]
-        else:
-            values = rest
+        values = rest + [0.0] * (len(DISTORTION_MODELS[kind]) - len(rest))
         distortion = source.guard(where, lambda: Distortion(kind, tuple(values)))
     return Camera(intrinsics, distortion, name=f"camera {camera_id}", source_format=NAME)
 
@@ -234,28 +227,24 @@ def batch_from_model(model: Model, source: Source, label: str, cameras_file: str
     """The batch of a parsed model: one entry per image, or one per camera without images.
 
     Every group (camera) is kept with its CAMERA_ID, used or not, so writing the batch back
-    gives the same camera table.
+    gives the same camera table: both kinds of batch carry it (``with_camera_table``).
     """
     from ._batch import CameraBatch
 
     ids = np.fromiter(model.cameras, dtype=np.int64, count=len(model.cameras))
     records = tuple(model.cameras.values())
     kinds = getattr(model.cameras, "models", None)
-    models = tuple(kinds[i] for i in model.cameras) if kinds is not None else None
     group_K = _stack_intrinsics(records)
-    distortions = tuple(c.distortion for c in records)
+    with_camera_table = partial(
+        CameraBatch,
+        distortions=tuple(c.distortion for c in records),
+        group_ids=ids,
+        group_intrinsics=group_K,
+        group_models=tuple(kinds[i] for i in model.cameras) if kinds is not None else None,
+        source_format=NAME,
+    )
     if model.image_ids is None:
-        return CameraBatch(
-            group_K,
-            names=tuple(c.name for c in records),
-            distortions=distortions,
-            groups=np.arange(len(records)),
-            ids=ids,
-            group_ids=ids,
-            group_intrinsics=group_K,
-            source_format=NAME,
-            group_models=models,
-        )
+        return with_camera_table(group_K, names=tuple(c.name for c in records), groups=np.arange(len(records)), ids=ids)
     assert model.quaternions is not None
     assert model.translations is not None
     assert model.camera_ids is not None
@@ -272,19 +261,14 @@ def batch_from_model(model: Model, source: Source, label: str, cameras_file: str
     check_quaternions(model.quaternions, model.where, label, source)
     rotations = np.asarray(rotation_from_quaternion(model.quaternions))
     K = Intrinsics(*(getattr(group_K, f)[groups] for f in ("fx", "fy", "cx", "cy", "width", "height", "skew")))
-    return CameraBatch(
+    return with_camera_table(
         K,
         rotations,
         model.translations,
         tuple(model.names),
-        distortions=distortions,
         groups=groups,
         ids=model.image_ids,
-        group_ids=ids,
-        group_intrinsics=group_K,
-        source_format=NAME,
         quaternions=model.quaternions,
-        group_models=models,
     )
 
 
