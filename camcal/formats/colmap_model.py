@@ -209,6 +209,21 @@ class Model:
     where: np.ndarray | None = None
 
 
+def first_repeat(image_ids: np.ndarray) -> tuple[int, int] | None:
+    """The positions ``(first, second)`` of the smallest IMAGE_ID that appears twice, or None
+    when every id is unique (O(N log N), for tables of 100,000 images).
+
+    >>> first_repeat(np.array([7, 3, 9, 3, 7]))
+    (1, 3)
+    """
+    order = np.argsort(image_ids, kind="stable")
+    repeated = np.flatnonzero(image_ids[order][1:] == image_ids[order][:-1])
+    if not repeated.size:
+        return None
+    first, second = sorted((int(order[repeated[0]]), int(order[repeated[0] + 1])))
+    return first, second
+
+
 def check_quaternions(q: np.ndarray, where: np.ndarray, label: str, source: Source) -> None:
     """Refuse a quaternion whose norm is off 1 by more than :data:`QUATERNION_TOLERANCE`,
     naming the first such image's line or record (``label`` is ``"line"`` or ``"image record"``)."""

@@ -31,7 +31,7 @@ import numpy as np
 
 from ._io import Source, format_float, open_regular, read_text
 from ._record import Camera
-from .colmap_model import MAX_ID, MODELS, CameraTable, Model, unsupported_model
+from .colmap_model import MAX_ID, MODELS, CameraTable, Model, first_repeat, unsupported_model
 
 __all__ = ["cameras_text", "images_text", "parse_cameras", "parse_images", "points3d_text", "read_images_file"]
 
@@ -242,10 +242,9 @@ def _check_values(
         if big.any():
             i = int(np.argmax(big))
             source.fail(f"line {int(line_of[i])}", f"{label} {int(array[i])} is larger than COLMAP's {MAX_ID}")
-    order = np.argsort(image_ids, kind="stable")
-    repeated = np.flatnonzero(image_ids[order][1:] == image_ids[order][:-1])
-    if repeated.size:
-        first, second = sorted((int(order[repeated[0]]), int(order[repeated[0] + 1])))
+    repeat = first_repeat(image_ids)
+    if repeat is not None:
+        first, second = repeat
         source.fail(
             f"line {int(line_of[second])}",
             f"IMAGE_ID {int(image_ids[second])} appears twice (also on line {int(line_of[first])})",
