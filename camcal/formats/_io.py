@@ -497,12 +497,43 @@ def load_json(text: str, source: Source) -> Any:
         source.fail(None, "not valid JSON: nested too deeply")
 
 
+_Document = TypeVar("_Document", dict[str, Any], list[Any])
+
+
+def check_document(document: Any, kind: type[_Document], expected: str, source: Source) -> _Document:
+    """``document``, the parsed content of a whole JSON or YAML file, if it is a ``kind``
+    (``dict`` for an object or mapping, ``list``); else refused naming the type found.
+
+    >>> check_document([], dict, "a JSON object", Source("a.json"))
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: a.json: expected a JSON object, got list
+    """
+    if not isinstance(document, kind):
+        source.fail(None, f"expected {expected}, got {type(document).__name__}")
+    return document
+
+
+def require_keys(node: Any, keys: Sequence[str], source: Source, where: str | None, expected: str) -> dict[str, Any]:
+    """``node`` if it is a mapping that holds every key of ``keys``; else refused at ``where``
+    with ``expected`` (what the node should be), or naming the first missing key.
+
+    >>> require_keys({"width": 640}, ("width", "height"), Source("a.json"), "[0]", "expected a JSON object")
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: a.json: [0]: key 'height': missing
+    """
+    if not isinstance(node, dict):
+        source.fail(where, expected)
+    for key in keys:
+        if key not in node:
+            source.fail(f"{where}: key {key!r}" if where else f"key {key!r}", "missing")
+    return node
+
+
 def load_json_object(text: str, source: Source) -> dict[str, Any]:
     """:func:`load_json` of a file whose document must be one JSON object."""
-    document = load_json(text, source)
-    if not isinstance(document, dict):
-        source.fail(None, f"expected a JSON object, got {type(document).__name__}")
-    return document
+    return check_document(load_json(text, source), dict, "a JSON object", source)
 
 
 def json_object(text: str) -> dict[str, Any] | None:

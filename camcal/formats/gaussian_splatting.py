@@ -31,7 +31,7 @@ import numpy as np
 
 from ..intrinsics import Intrinsics
 from . import _strict as strict
-from ._io import Source, load_json
+from ._io import Source, check_document, load_json, require_keys
 from ._pinhole import centre, check_pinhole
 from ._record import Camera
 
@@ -57,11 +57,7 @@ def sniff(path: Path, text: str) -> bool:
 
 def _camera(entry: Any, index: int, source: Source) -> Camera:
     where = f"[{index}]"
-    if not isinstance(entry, dict):
-        source.fail(where, "expected a JSON object")
-    for key in _KEYS:
-        if key not in entry:
-            source.fail(f"{where}: key {key!r}", "missing")
+    require_keys(entry, _KEYS, source, where, "expected a JSON object")
     width = strict.pixels(source, entry["width"], f"{where}: key 'width'")
     height = strict.pixels(source, entry["height"], f"{where}: key 'height'")
     fx = strict.number(source, entry["fx"], f"{where}: key 'fx'")
@@ -85,9 +81,7 @@ def _camera(entry: Any, index: int, source: Source) -> Camera:
 
 def read(text: str, source: Source, image_size: tuple[int, int] | None = None) -> list[Camera]:
     """One posed record per entry, named by ``img_name``, in file order."""
-    document = load_json(text, source)
-    if not isinstance(document, list):
-        source.fail(None, f"expected a JSON list of cameras, got {type(document).__name__}")
+    document = check_document(load_json(text, source), list, "a JSON list of cameras", source)
     if not document:
         source.fail(None, "holds no cameras")
     return [_camera(entry, index, source) for index, entry in enumerate(document)]

@@ -41,7 +41,7 @@ import numpy as np
 from .._checks import check_rotation
 from ..intrinsics import Intrinsics
 from . import _strict as strict
-from ._io import Source
+from ._io import Source, check_document
 from ._record import Camera, Distortion
 from .ros import _yaml_float, load_yaml
 
@@ -104,9 +104,7 @@ def _camera(key: str, node: Any, source: Source) -> tuple[Intrinsics, Distortion
 
 def read(text: str, source: Source, image_size: tuple[int, int] | None = None) -> list[Camera]:
     """One record per ``camN`` (named ``camN``), in chain order, posed relative to cam0."""
-    document = load_yaml(text, source)
-    if not isinstance(document, dict):
-        source.fail(None, f"expected a YAML mapping of cameras (cam0, cam1, …), got {type(document).__name__}")
+    document = check_document(load_yaml(text, source), dict, "a YAML mapping of cameras (cam0, cam1, …)", source)
     keys = [k for k in document if isinstance(k, str) and _CAMERA_KEY.fullmatch(k)]
     numbers = sorted(int(k[3:]) for k in keys)
     if not numbers:

@@ -36,12 +36,13 @@ import numpy as np
 from .._checks import check_rotation
 from ..intrinsics import Intrinsics
 from . import _strict as strict
-from ._io import Source, json_object, load_json_object
+from ._io import Source, json_object, load_json_object, require_keys
 from ._record import Camera, warn_distortion_ignored
 
 NAME = "open3d"
 SUFFIXES = (".json",)
 _CLASSES = ("PinholeCameraParameters", "PinholeCameraTrajectory")
+_INTRINSIC_KEYS = ("width", "height", "intrinsic_matrix")
 
 
 def sniff(path: Path, text: str) -> bool:
@@ -53,11 +54,7 @@ def sniff(path: Path, text: str) -> bool:
 
 
 def _intrinsics(node: Any, source: Source, where: str) -> Intrinsics:
-    if not isinstance(node, dict):
-        source.fail(where, "expected a JSON object (width, height, intrinsic_matrix)")
-    for key in ("width", "height", "intrinsic_matrix"):
-        if key not in node:
-            source.fail(f"{where}: key {key!r}", "missing")
+    require_keys(node, _INTRINSIC_KEYS, source, where, f"expected a JSON object ({', '.join(_INTRINSIC_KEYS)})")
     width = strict.pixels(source, node["width"], f"{where}: key 'width'")
     height = strict.pixels(source, node["height"], f"{where}: key 'height'")
     values = strict.numbers(source, node["intrinsic_matrix"], f"{where}: key 'intrinsic_matrix'", 9)
@@ -78,9 +75,7 @@ def _parameters(node: Any, source: Source, where: str, name: str | None) -> Came
     if node.get("class_name", "PinholeCameraParameters") != "PinholeCameraParameters":
         source.fail(f"{prefix}key 'class_name'", f"expected 'PinholeCameraParameters', got {node['class_name']!r}")
     _version(node, source, prefix)
-    for key in ("extrinsic", "intrinsic"):
-        if key not in node:
-            source.fail(f"{prefix}key {key!r}", "missing")
+    require_keys(node, ("extrinsic", "intrinsic"), source, where, "expected a JSON object")
     intrinsics = _intrinsics(node["intrinsic"], source, f"{prefix}key 'intrinsic'")
     T = np.array(strict.numbers(source, node["extrinsic"], f"{prefix}key 'extrinsic'", 16)).reshape(4, 4).T
     if not np.array_equal(T[3], [0.0, 0.0, 0.0, 1.0]):

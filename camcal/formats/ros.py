@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..intrinsics import Intrinsics
-from ._io import Source, excerpt, format_float, only_camera
+from ._io import Source, check_document, excerpt, format_float, only_camera
 from ._record import Camera, Distortion
 
 NAME = "ros"
@@ -111,13 +111,6 @@ def load_yaml(text: str, source: Source) -> Any:
         source.fail(None, "not valid YAML: nested too deeply")
     except ValueError as error:  # PyYAML's scanner int()s a %YAML directive's version
         source.fail(None, f"not valid YAML: {excerpt(str(error), 120)}")
-
-
-def _load_document(text: str, source: Source) -> dict[str, Any]:
-    document = load_yaml(text, source)
-    if not isinstance(document, dict):
-        source.fail(None, f"expected a YAML mapping of CameraInfo keys, got {type(document).__name__}")
-    return document
 
 
 def _value(document: dict[str, Any], key: str) -> Any:
@@ -212,7 +205,7 @@ def _distortion(document: dict[str, Any], source: Source) -> Distortion | None:
 
 def read(text: str, source: Source, image_size: tuple[int, int] | None = None) -> list[Camera]:
     """The one camera of a CameraInfo YAML file."""
-    document = _load_document(text, source)
+    document = check_document(load_yaml(text, source), dict, "a YAML mapping of CameraInfo keys", source)
     width = _size(document, "image_width", source, image_size[0] if image_size else None)
     height = _size(document, "image_height", source, image_size[1] if image_size else None)
     K = _matrix(document, "camera_matrix", source, [(3, 3)], required=True)
