@@ -130,19 +130,18 @@ def _similarity(node: ElementTree.Element | None, source: Source, where: str) ->
     """``(R, t, s)`` of a ``<transform>`` with ``<rotation>``, ``<translation>``, ``<scale>``: x' = s R x + t."""
     if node is None:
         return np.eye(3), np.zeros(3), 1.0
-    rotation = node.findtext("rotation")
-    R = (
-        np.eye(3)
-        if rotation is None
-        else np.array(strict.numbers(source, rotation.split(), f"{where}<rotation>", 9)).reshape(3, 3)
-    )
+
+    def numbers(tag: str, default: np.ndarray) -> np.ndarray:
+        """The numbers of ``<tag>``, as many as ``default`` holds and in its shape; ``default``
+        when the tag is absent."""
+        text = node.findtext(tag)
+        if text is None:
+            return default
+        return np.array(strict.numbers(source, text.split(), f"{where}<{tag}>", default.size)).reshape(default.shape)
+
+    R = numbers("rotation", np.eye(3))
     source.guard(f"{where}<rotation>", lambda: check_rotation(np, np.asarray(R, dtype=np.float64), "the rotation"))
-    translation = node.findtext("translation")
-    t = (
-        np.zeros(3)
-        if translation is None
-        else np.array(strict.numbers(source, translation.split(), f"{where}<translation>", 3))
-    )
+    t = numbers("translation", np.zeros(3))
     scale = node.findtext("scale")
     s = 1.0 if scale is None else strict.number(source, scale.strip(), f"{where}<scale>")
     if s <= 0:
