@@ -118,15 +118,16 @@ def sniff(path: Path, text: str) -> bool:
 def _open(text: str, source: Source) -> Any:
     import cv2
 
+    detail = ""  # OpenCV's own message, when it raised one
     try:
         storage = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
+        if storage.isOpened():
+            return storage
     except (cv2.error, SystemError) as error:
         cause = error.__cause__ if isinstance(error, SystemError) and error.__cause__ else error
         message = str(cause).strip().splitlines()[-1] if str(cause).strip() else type(cause).__name__
-        source.fail(None, f"not a valid OpenCV FileStorage file: {excerpt(message, 200)}")
-    if not storage.isOpened():
-        source.fail(None, "not a valid OpenCV FileStorage file")
-    return storage
+        detail = f": {excerpt(message, 200)}"
+    source.fail(None, f"not a valid OpenCV FileStorage file{detail}")
 
 
 class _Keys:
