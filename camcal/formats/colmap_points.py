@@ -135,10 +135,9 @@ def load_colmap_points(path: str | os.PathLike[str]) -> SparsePoints:
         :class:`SparsePoints` (world coordinates, the frame of the images.txt poses);
         :class:`CamcalError` naming the file and line for malformed content.
 
-    >>> import os, tempfile
-    >>> path = os.path.join(tempfile.mkdtemp(), "points3D.txt")
-    >>> with open(path, "w") as f:
-    ...     _ = f.write("# 3D point list\\n7 1.5 -2 3 255 128 0 0.4 1 12 2 40\\n")
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp(), "points3D.txt")
+    >>> _ = path.write_text("# 3D point list\\n7 1.5 -2 3 255 128 0 0.4 1 12 2 40\\n")
     >>> points = load_colmap_points(path)
     >>> points.xyz.tolist(), points.rgb.tolist(), points.ids.tolist()
     ([[1.5, -2.0, 3.0]], [[255, 128, 0]], [7])
