@@ -39,19 +39,8 @@ def _fast(document: Any, text: str, source: Source, image_size: tuple[int, int] 
     names = [f.get("file_path") for f in frames]
     if not all(n is None or type(n) is str for n in names):
         return None
-    matrices = [f["transform_matrix"] for f in frames]
-    if ("true" in text or "false" in text) and any(
-        type(v) is bool for m in matrices if type(m) is list for row in m if type(row) is list for v in row
-    ):
-        return None
-    try:
-        T = np.array(matrices)
-    except (ValueError, TypeError):
-        return None
-    if T.shape != (len(frames), 4, 4) or T.dtype.kind not in "fi":
-        return None
-    T = T.astype(np.float64)
-    if not np.isfinite(T).all():
+    T = _poses(frames, text)
+    if T is None:
         return None
     shared = {k: document[k] for k in keys if k in document}
     try:
@@ -67,6 +56,25 @@ def _fast(document: Any, text: str, source: Source, image_size: tuple[int, int] 
     return CameraBatch(
         Intrinsics(*fields), np.asarray(R), np.asarray(t), tuple(names), (distortion,), source_format=nerf.NAME
     )
+
+
+def _poses(frames: list[dict[str, Any]], text: str) -> np.ndarray | None:
+    """The (N, 4, 4) float64 array of the frames' ``transform_matrix``, or None unless each is
+    a 4 x 4 list of finite numbers (a JSON true or false among them, which numpy would read as
+    1 or 0, gives None too)."""
+    matrices = [f["transform_matrix"] for f in frames]
+    try:
+        T = np.array(matrices)
+    except (ValueError, TypeError):
+        return None
+    if T.shape != (len(frames), 4, 4) or T.dtype.kind not in "fi":
+        return None
+    if ("true" in text or "false" in text) and any(
+        type(v) is bool for m in matrices if type(m) is list for row in m if type(row) is list for v in row
+    ):
+        return None
+    T = T.astype(np.float64)
+    return T if np.isfinite(T).all() else None
 
 
 def parse(text: str, source: Source) -> Any:
