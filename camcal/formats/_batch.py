@@ -234,13 +234,6 @@ class CameraBatch:
         """True when the batch carries extrinsics."""
         return self.rotations is not None
 
-    @property
-    def is_distorted(self) -> np.ndarray:
-        """(N,) bool: the entry's group has a distortion with a non-zero coefficient."""
-        per_group = np.array([d is not None and not d.is_zero for d in self.distortions])
-        assert self.groups is not None
-        return per_group[self.groups]
-
     def group(self, g: int) -> Camera:
         """The unposed record of camera group ``g`` (named ``"camera <ID>"`` with group ids)."""
         if self.group_intrinsics is not None:
@@ -366,7 +359,14 @@ class CameraBatch:
             out.append(summary)
         return out
 
-    # -- render matrices ---------------------------------------------------------------------
+    # -- lens distortion and render matrices -------------------------------------------------
+
+    @property
+    def is_distorted(self) -> np.ndarray:
+        """(N,) bool: the entry's group has a distortion with a non-zero coefficient."""
+        per_group = np.array([d is not None and not d.is_zero for d in self.distortions])
+        assert self.groups is not None
+        return per_group[self.groups]
 
     def _warn_distortion(self, stacklevel: int = 3) -> None:
         distorted = self.is_distorted
