@@ -5,12 +5,14 @@ Formats (docs/formats.md): ``opencv`` (cv::FileStorage YAML/XML/JSON), ``ros``
 ``blender`` (camera parameters as JSON), ``kitti`` and ``middlebury`` (read only),
 ``camcal`` (camcal's own JSON), ``llff`` (poses_bounds.npy), ``kalibr`` (camchain.yaml),
 ``ros_ini`` (ROS INI), ``gaussian_splatting`` (3DGS cameras.json), ``open3d`` (Open3D camera
-JSON) and ``metashape`` (Agisoft Metashape XML, read only).
+JSON), ``metashape`` (Agisoft Metashape XML, read only) and ``intrinsics_table`` (bare
+intrinsics, cameras.csv or an (N, 6) / (N, 7) cameras.npy, read only).
 
 >>> import camcal.formats as formats
 >>> formats.FORMATS  # doctest: +NORMALIZE_WHITESPACE
 ('opencv', 'ros', 'colmap', 'nerf', 'blender', 'kitti', 'middlebury', 'camcal',
- 'llff', 'kalibr', 'ros_ini', 'gaussian_splatting', 'open3d', 'metashape')
+ 'llff', 'kalibr', 'ros_ini', 'gaussian_splatting', 'open3d', 'metashape',
+ 'intrinsics_table')
 
 A file may hold several cameras: :func:`load_all` always returns a list, :func:`load`
 returns the single camera (or the one named ``name=``), :func:`load_batch` every camera

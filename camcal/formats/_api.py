@@ -15,6 +15,7 @@ from . import (
     camcal_json,
     colmap,
     gaussian_splatting,
+    intrinsics_table,
     kalibr,
     kitti,
     llff,
@@ -35,13 +36,14 @@ _MODULES: dict[str, ModuleType] = {
     m.NAME: m for m in (opencv, ros, colmap, nerf, blender, kitti, middlebury, camcal_json)
 }
 _MODULES.update({m.NAME: m for m in (llff, kalibr, ros_ini, gaussian_splatting, open3d, metashape)})
+_MODULES[intrinsics_table.NAME] = intrinsics_table
 FORMATS: tuple[str, ...] = tuple(_MODULES)
 """Every format name camcal reads: opencv, ros, colmap, nerf, blender, kitti, middlebury, camcal,
-llff, kalibr, ros_ini, gaussian_splatting, open3d, metashape."""
+llff, kalibr, ros_ini, gaussian_splatting, open3d, metashape, intrinsics_table."""
 WRITABLE_FORMATS: tuple[str, ...] = tuple(
     name for name, m in _MODULES.items() if hasattr(m, "dumps") or hasattr(m, "write_file")
 )
-"""The formats camcal writes (all but the read-only kitti, middlebury and metashape)."""
+"""The formats camcal writes (all but the read-only kitti, middlebury, metashape and intrinsics_table)."""
 
 
 def _listed(names: Sequence[str | None]) -> str:

@@ -83,6 +83,8 @@ class CameraBatch:
             are their normalised matrices. Writing COLMAP writes these digits back unchanged.
         group_models: the file's camera model of each group (COLMAP MODEL), or None; writing
             COLMAP keeps a group's model wherever it holds the camera exactly.
+        near, far: (N,) the scene depth bounds the file gives per image (LLFF's
+            poses_bounds.npy; :attr:`Camera.near`), 0 < near < far < inf, or None.
 
     ``batch[i]`` and iteration give :class:`~camcal.formats.Camera` records (the records
     :func:`camcal.load_all` returns); ``batch[a:b]`` or ``batch[index_array]`` a smaller batch.
@@ -108,6 +110,8 @@ class CameraBatch:
     source_format: str | None = None
     quaternions: np.ndarray | None = None
     group_models: tuple[str, ...] | None = None
+    near: np.ndarray | None = None
+    far: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         K = _batch_intrinsics(self.intrinsics, "intrinsics")
@@ -180,6 +184,25 @@ class CameraBatch:
             )
             if np.asarray(self.group_intrinsics.fx).shape != (len(distortions),):
                 raise CamcalError(f"group_intrinsics must have batch shape ({len(distortions)},)")
+        self._check_bounds(n)
+
+    def _check_bounds(self, n: int) -> None:
+        if (self.near is None) != (self.far is None):
+            raise CamcalError("near and far must be given together (or neither)")
+        if self.near is None:
+            return
+        near, far = np.array(self.near, dtype=np.float64), np.array(self.far, dtype=np.float64)
+        if near.shape != (n,) or far.shape != (n,):
+            raise CamcalError(f"near and far must have shape ({n},); got {near.shape} and {far.shape}")
+        bad = ~((near > 0) & (near < far) & (far < np.inf))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise CamcalError(f"near and far must satisfy 0 < near < far < inf; got near[{i}] = {near[i]!r}, "
+                              f"far[{i}] = {far[i]!r}")
+        near.setflags(write=False)
+        far.setflags(write=False)
+        object.__setattr__(self, "near", near)
+        object.__setattr__(self, "far", far)
 
     def __repr__(self) -> str:
         poses = "posed" if self.rotations is not None else "unposed"
@@ -222,6 +245,7 @@ class CameraBatch:
         R = np.stack([c.rotation for c in records]) if posed[0] else None  # type: ignore[misc]
         t = np.stack([c.translation for c in records]) if posed[0] else None  # type: ignore[misc]
         formats = {c.source_format for c in records}
+        bounded = all(c.near is not None for c in records)
         return cls(
             K,
             R,
@@ -230,6 +254,8 @@ class CameraBatch:
             tuple(distortions),
             np.array(groups),
             source_format=formats.pop() if len(formats) == 1 else None,
+            near=np.array([c.near for c in records]) if bounded else None,
+            far=np.array([c.far for c in records]) if bounded else None,
         )
 
     # -- records -----------------------------------------------------------------------------
@@ -273,6 +299,8 @@ class CameraBatch:
         columns = [np.asarray(getattr(self.intrinsics, f))[chosen].tolist() for f in _FIELDS]
         groups = self.groups[chosen].tolist()
         R, t = self.rotations, self.translations
+        near = None if self.near is None else self.near[chosen].tolist()
+        far = None if self.far is None else self.far[chosen].tolist()
         out = []
         for k, i in enumerate(chosen.tolist()):
             fx, fy, cx, cy, w, h, s = (column[k] for column in columns)
@@ -286,6 +314,8 @@ class CameraBatch:
                     translation=None if t is None else t[i],
                     name=self.names[i],
                     source_format=self.source_format,
+                    near=None if near is None else near[k],
+                    far=None if far is None else far[k],
                 )
             )
         return out
@@ -327,6 +357,8 @@ class CameraBatch:
             self.source_format,
             None if self.quaternions is None else self.quaternions[chosen],
             self.group_models,
+            None if self.near is None else self.near[chosen],
+            None if self.far is None else self.far[chosen],
         )
 
     def __iter__(self) -> Iterator[Camera]:
@@ -438,8 +470,9 @@ def load_batch(
     """Every camera of a calibration file or COLMAP model as one :class:`CameraBatch`.
 
     COLMAP (a model folder such as ``sparse/0``, cameras/images ``.txt`` or ``.bin``) and
-    NeRF transforms.json are parsed straight into arrays; other formats are batches of their
-    :func:`camcal.load_all` records. ``list(load_batch(p))`` equals ``load_all(p)``.
+    NeRF transforms.json and intrinsics tables (``cameras.csv`` / ``.npy``) are parsed straight
+    into arrays; other formats are batches of their :func:`camcal.load_all` records.
+    ``list(load_batch(p))`` equals ``load_all(p)``.
 
     Args:
         path: the file or COLMAP model folder.
@@ -462,6 +495,10 @@ def load_batch(
     if chosen in (None, "colmap") and colmap.claims(p):
         return colmap.load_batch(p, image_size)
     size = _api._image_size(image_size)
+    if (binary := _api._binary_module(p, chosen)) is not None:  # .npy: LLFF, an intrinsics table
+        if hasattr(binary, "read_batch_file"):
+            return binary.read_batch_file(p, Source(p), size)
+        return CameraBatch.from_cameras(binary.read_file(p, Source(p), size))
     text = read_text(p)
     document = nerf_batch.parse(text, Source(p)) if chosen in (None, "nerf") and text.lstrip()[:1] == "{" else None
     name = chosen if chosen is not None else _api.detect_format(p, nerf_batch.sniff_text(document, text))
@@ -469,4 +506,6 @@ def load_batch(
         return colmap.read_batch(text, Source(p), p)
     if name == "nerf":
         return nerf_batch.read_batch(text, Source(p), size, document)
+    if hasattr(_api._MODULES[name], "read_batch"):  # parsed straight into arrays (intrinsics_table)
+        return _api._MODULES[name].read_batch(text, Source(p), size)
     return CameraBatch.from_cameras(_api._MODULES[name].read(text, Source(p), size))

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..intrinsics import Intrinsics
+from . import intrinsics_table
 from ._io import Source, read_bytes, write_atomic
 from ._pinhole import centre, check_pinhole
 from ._record import Camera
@@ -50,8 +51,8 @@ def sniff(path: Path, text: str) -> bool:
 
 
 def sniff_file(path: Path) -> bool:
-    """True for a ``.npy`` path: camcal's only ``.npy`` format is LLFF's."""
-    return path.suffix.lower() == ".npy"
+    """True for a ``.npy`` path, but for an (N, 6) or (N, 7) intrinsics table (its header's shape)."""
+    return path.suffix.lower() == ".npy" and not intrinsics_table.sniff_file(path)
 
 
 def _load(path: Path, source: Source) -> np.ndarray:
@@ -68,7 +69,9 @@ def _load(path: Path, source: Source) -> np.ndarray:
         source.fail(None, f"expected an array of real numbers, got dtype {kind}")
     if array.ndim != 2 or array.shape[1] != 17 or array.shape[0] == 0:
         source.fail(
-            None, f"expected an N x 17 array (3 x 5 [R | t | hwf] and near, far per image), got shape {array.shape}"
+            None,
+            f"expected an N x 17 array (3 x 5 [R | t | hwf] and near, far per image), got shape {array.shape} "
+            "(a .npy intrinsics table is N x 6 or N x 7: fx, fy, cx, cy, width, height[, skew])",
         )
     return np.asarray(array, dtype=np.float64)
 
