@@ -9,15 +9,18 @@ from __future__ import annotations
 import contextlib
 import sys
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import TypeVar
 
-__all__ = ["STATUS_AFTER_S", "progress", "status", "watched"]
+__all__ = ["PROGRESS_AT_LEAST", "STATUS_AFTER_S", "counter", "progress", "status", "watched"]
 
 T = TypeVar("T")
 
 STATUS_AFTER_S = 1.0
 """A step that takes longer than this many seconds says what it is doing."""
+
+PROGRESS_AT_LEAST = 10_000
+"""Reading or writing at least this many records shows a progress bar (:func:`counter`)."""
 
 
 def watched(quiet: bool) -> bool:
@@ -74,3 +77,42 @@ def progress(items: Iterable[T], *, total: int, what: str, quiet: bool, unit: st
         print(line.ljust(width), end="", file=stream, flush=True)
         yield item
     print("\r" + " " * width + "\r", end="", file=stream, flush=True)
+
+
+@contextlib.contextmanager
+def counter(
+    total: int, *, what: str, quiet: bool, unit: str = "record", at_least: int = PROGRESS_AT_LEAST
+) -> Iterator[Callable[[int], None]]:
+    """A function ``advance(count)`` to call as records are done, drawing a progress bar of
+    ``total`` on stderr (tqdm when installed, else one line that is rewritten) when
+    :func:`watched` and ``total >= at_least``; otherwise ``advance`` does nothing. The bar is
+    removed when the block ends.
+
+    >>> with counter(20_000, what="writing", quiet=True) as advance:
+    ...     advance(20_000)
+    """
+    if total < at_least or not watched(quiet):
+        yield lambda count: None
+        return
+    stream = sys.stderr
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        tqdm = None
+    if tqdm is not None:
+        with tqdm(total=total, desc=f"camcal: {what}", file=stream, leave=False, unit=unit, unit_scale=True) as bar:
+            yield bar.update
+        return
+    done = [0]
+    width = [0]
+
+    def advance(count: int) -> None:
+        done[0] += count
+        line = f"\rcamcal: {what} {done[0]}/{total} {unit}s"
+        width[0] = max(width[0], len(line))
+        print(line.ljust(width[0]), end="", file=stream, flush=True)
+
+    try:
+        yield advance
+    finally:
+        print("\r" + " " * width[0] + "\r", end="", file=stream, flush=True)

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 import camcal
+from camcal.errors import CamcalError
 from camcal.layout import LANGUAGES, LAYOUTS, flatten_matrix, matrix_for_layout, shader_literal
 
 from . import adapters_output, options, output
@@ -31,8 +32,24 @@ def register(subparsers: Any) -> None:
         help="row_major (math layout, default), column_major (glUniformMatrix4fv/WebGL "
         "memory order), row_vector (transposed, for HLSL mul(v, M) / DirectXMath)",
     )
-    parser.add_argument("--format", default="text", choices=FORMATS, help="output format (default text)")
+    parser.add_argument("--format", choices=FORMATS, help="output format (default text)")
     parser.add_argument("--json", action="store_true", help="the same as --format json")
+    batch = parser.add_argument_group("every camera of a file (--input FILE --all)")
+    batch.add_argument(
+        "--all",
+        action="store_true",
+        help="every camera/image of --input: JSON Lines on stdout (one --json document per camera), or -o",
+    )
+    batch.add_argument(
+        "-o",
+        "--output",
+        metavar="OUT",
+        help="with --all: OUT.npz (arrays projection, view, view_projection, names, intrinsics, …) "
+        "or OUT.json (one JSON array of the documents); written atomically",
+    )
+    batch.add_argument(
+        "--quiet", action="store_true", help="no status or progress lines on stderr (they appear only on a terminal)"
+    )
     parser.set_defaults(run=run)
 
 
@@ -133,12 +150,18 @@ def shader_text(doc: dict[str, Any], language: str, layout: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.all:
+        from . import to_gl_all
+
+        return to_gl_all.run(args)
+    if args.output is not None:
+        raise CamcalError("-o/--output writes the cameras of --input FILE --all; for one camera, redirect stdout")
     K, record = options.camera_and_record(args)
     if record is not None:
         with output.distortion_warnings():
             camcal.formats.warn_distortion_ignored(record)
     space = options.clip_space(args)
-    fmt = "json" if args.json else args.format
+    fmt = "json" if args.json else (args.format or "text")
     args.near, args.far = adapters_output.planes(args.near, args.far, record)
     doc = document(
         K, args.near, args.far, args.pixel_convention, space, args.api, args.layout, options.pose(args, record), record
