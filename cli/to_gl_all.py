@@ -103,6 +103,9 @@ def check_flags(args: argparse.Namespace) -> None:
             f"-o {args.output}: unknown output type {Path(args.output).suffix or '(no suffix)'!r}; "
             f"give a file name ending in {' or '.join(SUFFIXES)} (or leave -o out for JSON Lines on stdout)"
         )
+    folder = Path(args.output).parent if args.output is not None else None
+    if folder is not None and not folder.is_dir():  # before reading a large file
+        raise CamcalError(f"-o {args.output}: folder {str(folder)!r} does not exist")
 
 
 def planes(args: argparse.Namespace, batch: camcal.CameraBatch) -> tuple[np.ndarray, np.ndarray]:

@@ -256,6 +256,7 @@ WEIRD = ["nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "-0", "0", "1e999", 
          "9" * 400, "1" * 5000, "--", "-1", "1e-300", "+1", "١٢", "NaN"]
 TO_GL = ["to-gl", "--fx", "500", "--fy", "500", "--cx", "319.5", "--cy", "239.5", "--width", "640", "--height", "480",
          "--near", "0.1", "--far", "100"]
+TO_GL_ALL = ["to-gl", "--input", str(FIXTURES / "intrinsics_table.csv"), "--all"]
 FROM_GL = ["1.5625", "0", "0", "0", "0", "2.0833333", "0", "0", "0", "0", "-1.002002", "-0.2002002", "0", "0", "-1",
            "0"]
 P = ["500", "0", "319.5", "0", "0", "500", "239.5", "0", "0", "0", "1", "0"]
@@ -273,6 +274,7 @@ def _cli_cases(tmp: Path) -> list[list[str]]:
         cases.append(["depth", "--near", value, "--far", "10", "--buffer", "0.5"])
         cases.append(["info", "--image-size", value, "480", str(FIXTURES / "kitti_odometry_calib.txt")])
         cases.append(["verify", "--points", value, *TO_GL[1:]])
+        cases += [[*TO_GL_ALL, "--near", value, "--far", "100"], [*TO_GL_ALL, "--near", "0.1", "--far", value]]
     fifo = tmp / "pipe.yml"
     os.mkfifo(fifo)
     loop = tmp / "loop.yml"
@@ -285,9 +287,11 @@ def _cli_cases(tmp: Path) -> list[list[str]]:
         cases.append(["info", "--json", target])
         cases.append(["convert", target, "--to", "ros"])
         cases.append([*TO_GL[:1], "--input", target, "--near", "0.1", "--far", "10"])
+        cases.append([*TO_GL[:1], "--input", target, "--all", "--near", "0.1", "--far", "10"])
     source = str(FIXTURES / "ost.yaml")
     for output in ("/proc/calib.yml", str(tmp), str(tmp / "missing" / "x.yml"), str(fifo)):
         cases.append(["convert", source, "--to", "opencv", "-o", output])
+        cases.append([*TO_GL_ALL, "--near", "0.1", "--far", "10", "-o", output.replace(".yml", ".npz")])
     for fmt in ("", "opencvv", "OPENCV", "ros\x00", "５"):
         cases.append(["convert", source, "--to", fmt])
         cases.append(["info", "--format-in", fmt, source])
