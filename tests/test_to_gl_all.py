@@ -77,6 +77,7 @@ def test_line_i_is_the_single_camera_json_of_camera_i(fixture, flags):
 def test_the_distortion_warning_appears_once_with_the_count(tmp_path):
     status, out, err = run("to-gl", "--input", str(FIXTURES / "colmap_model_text"), "--all", *PLANES)
     assert status == 0
+    assert len(out.splitlines()) == 3
     assert err.count("camcal: warning:") == 1
     assert "3 of 3 cameras have lens distortion (plumb_bob)" in err
     status, _, err = run("to-gl", "--input", str(FIXTURES / "colmap_model_text"), "--all", *PLANES, "-o",
