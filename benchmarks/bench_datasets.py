@@ -12,13 +12,20 @@ reference time and their ratio (best of --repeat runs):
   about 330 MB, written as COLMAP does: 17 digits, a space after each field):
   ``camcal.load_batch``, streaming it, against reading the file line by line;
   its peak memory (tracemalloc) is printed too;
-- the (N, 4, 4) view-projection matrices of the 100,000-image batch.
+- the (N, 4, 4) view-projection matrices of the 100,000-image batch;
+- ``python -m cli to-gl --input sparse --all -o out.npz`` on the --images model, end to end as a
+  subprocess (target <= 2 s), against the floor any Python tool pays for the same result:
+  ``python -c "import numpy"`` start-up + the plain-Python line split of images.txt + ``np.savez``
+  of the same arrays.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
+import os
+import subprocess
 import sys
 import tempfile
 import tracemalloc
@@ -87,6 +94,17 @@ def read_lines(path: Path) -> int:
     return count
 
 
+def cli_to_npz(model: Path, out: Path) -> None:
+    """The CLI end to end: a fresh ``python -m cli`` process writing every image's matrices."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    subprocess.run([sys.executable, "-m", "cli", "to-gl", "--input", str(model), "--all", "--near", "0.1", "--far",
+                    "100", "-o", str(out), "--quiet"], check=True, env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
+
+
+def python_start() -> None:
+    subprocess.run([sys.executable, "-c", "import numpy"], check=True)
+
+
 def write_transforms(path: Path, frames: int, rng: np.random.Generator) -> None:
     q = _quaternions(rng, frames)
     w, x, y, z = q.T
@@ -125,6 +143,18 @@ def main() -> None:
         floor = best_of(lambda: np.zeros((len(batch), 4, 4)) + 1.0, args.repeat)
         vp = best_of(lambda: batch.view_projection(0.1, 100.0), args.repeat)
         row(f"view_projection, {len(batch)} images", vp, floor, "zero-fill (N,4,4) + add", "-")
+
+        out = root / "matrices.npz"
+        ours = best_of(lambda: cli_to_npz(sparse, out), args.repeat)
+        with np.load(out, allow_pickle=False) as data:
+            arrays = dict(data)
+        start = best_of(python_start, args.repeat)
+        parse = best_of(lambda: plain_images(images), args.repeat)
+        save = best_of(lambda: np.savez(io.BytesIO(), **arrays), args.repeat)
+        row(f"CLI to-gl --all -o .npz, {args.images} images", ours, start + parse + save,
+            "start-up+line split+savez", "<= 2 s")
+        print(f"{'':<44} reference parts: python -c 'import numpy' {start * 1e3:.1f} ms, line split "
+              f"{parse * 1e3:.1f} ms, np.savez {save * 1e3:.1f} ms ({out.stat().st_size / 2**20:.0f} MiB)")
 
         transforms = root / "transforms.json"
         write_transforms(transforms, args.frames, rng)
