@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import itertools
 import json
 import re
 import sys
@@ -173,14 +174,13 @@ def check_finite(array: np.ndarray | None, key: str, batch: camcal.CameraBatch, 
 
 # -- JSON -------------------------------------------------------------------------------------
 
-_CELL = re.compile(r'"@@(\d+)@@"')
-_NAME = re.compile(r',"name":"@@(\d+)@@"')
+_CELL = re.compile(r'(?:,"name":)?"@@(\d+)@@"')  # the name cell holds ',"name":…' or '' (no name)
 
 
 class _Lines:
-    """JSON text of one object per camera: a ``str.format`` template whose fields are
-    per-camera cells (numbers as their shortest round-trip text, ``repr``, as ``json`` writes
-    them; +inf as ``null``), so N lines are N ``format`` calls, not N ``json.dumps`` of dicts."""
+    """JSON text of one object per camera: a template of literal JSON pieces and per-camera
+    cells (numbers as their shortest round-trip text, ``repr``, as ``json`` writes them; +inf
+    as ``null``), so N lines are N joins of strings, not N ``json.dumps`` of dicts."""
 
     def __init__(self, n: int) -> None:
         self.n = n
@@ -201,15 +201,18 @@ class _Lines:
         self.columns.append(column)
         return f"@@{len(self.columns) - 1}@@"
 
-    def template(self, skeleton: dict[str, Any]) -> str:
-        """The format template of ``skeleton`` (sentinel strings where the cells go)."""
+    def template(self, skeleton: dict[str, Any]) -> list[str | int]:
+        """The compact JSON of ``skeleton`` as literal pieces and cell indices (where its
+        sentinel strings were)."""
         text = json.dumps(skeleton, separators=(",", ":"), allow_nan=False)
-        text = text.replace("{", "{{").replace("}", "}}")
-        text = _NAME.sub(lambda m: "{" + m.group(1) + "}", text)  # the name cell holds ',"name":…' or ''
-        return _CELL.sub(lambda m: "{" + m.group(1) + "}", text)
+        parts = _CELL.split(text)  # literal, index, literal, …
+        return [int(p) if i % 2 else p for i, p in enumerate(parts) if i % 2 or p]
 
-    def rows(self, start: int, stop: int) -> Iterator[tuple[str, ...]]:
-        return zip(*(column[start:stop] for column in self.columns), strict=True)
+    def join(self, template: list[str | int], start: int, stop: int) -> list[str]:
+        """The text of ``template`` for cameras ``start`` … ``stop - 1``."""
+        count = stop - start
+        columns = [itertools.repeat(p, count) if isinstance(p, str) else self.columns[p][start:stop] for p in template]
+        return list(map("".join, zip(*columns, strict=True)))
 
 
 def _nested(cells: list[str], order: list[int]) -> list[list[str]]:
@@ -258,7 +261,7 @@ def json_lines(
     skeleton = _matrix_keys(lines, matrices.projection, layout)
     frustum = dict(zip(planes, (lines.numbers(v)[0] for v in planes.values()), strict=True))
     near_cell, far_cell = lines.numbers(near)[0], lines.numbers(far)[0]
-    skeleton["frustum"] = "@@FRUSTUM@@"
+    skeleton["frustum"] = None  # set below, after near and far (the key keeps its place)
     intrinsics = {k: lines.numbers(getattr(K, k))[0] for k in ("fx", "fy", "cx", "cy", "skew")}
     intrinsics |= {k: lines.numbers(getattr(K, k), whole=True)[0] for k in ("width", "height")}
     assert batch.groups is not None
@@ -299,17 +302,14 @@ def json_lines(
             "view_projection": _nested(VP, _ROW_MAJOR),
             "view_projection_column_major": [VP[i] for i in _TRANSPOSED],
         }
-    frustum_cells = {**frustum, "near": near_cell, "far": far_cell}
-    text = lines.template(skeleton)
-    with_frustum = text.replace('"@@FRUSTUM@@"', lines.template(frustum_cells))
-    without = text.replace('"@@FRUSTUM@@"', "null")
-    choice = skewed.tolist()
+    frustums = lines.join(lines.template({**frustum, "near": near_cell, "far": far_cell}), 0, n)
+    for i in np.flatnonzero(skewed).tolist():
+        frustums[i] = "null"  # a skewed camera has no glFrustum
+    skeleton["frustum"] = lines.cell(frustums)
+    template = lines.template(skeleton)
 
     def render(start: int, stop: int) -> list[str]:
-        return [
-            (without if choice[i] else with_frustum).format(*row)
-            for i, row in enumerate(lines.rows(start, stop), start)
-        ]
+        return lines.join(template, start, stop)
 
     return n, render
 
