@@ -349,3 +349,74 @@ def test_progress_on_a_terminal_and_none_with_quiet(tmp_path):
     status, seen = _stderr_on_a_terminal(["to-gl", "--input", str(small), "--all", *PLANES])
     assert status == 0
     assert seen == b""  # a small file: no bar
+
+
+class Terminal(io.StringIO):
+    """A stderr that says it is a terminal."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize("with_tqdm", [True, False])
+def test_counter_draws_on_a_terminal_only_from_its_threshold(monkeypatch, with_tqdm):
+    from cli import progress
+
+    if not with_tqdm:
+        monkeypatch.setitem(sys.modules, "tqdm", None)  # import tqdm raises ImportError: the plain line
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    with progress.counter(20_000, what="writing 20000 cameras", quiet=False, unit="camera") as advance:
+        advance(4096)
+        advance(15_904)
+    assert "camcal: writing 20000 cameras" in terminal.getvalue()
+    if not with_tqdm:
+        assert "20000/20000 cameras" in terminal.getvalue()
+        assert terminal.getvalue().endswith("\r")  # the line is wiped at the end
+    for total, quiet in ((9_999, False), (20_000, True)):
+        quiet_terminal = Terminal()
+        monkeypatch.setattr(sys, "stderr", quiet_terminal)
+        with progress.counter(total, what="writing", quiet=quiet) as advance:
+            advance(total)
+        assert quiet_terminal.getvalue() == ""
+    pipe = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", pipe)
+    with progress.counter(20_000, what="writing", quiet=False) as advance:
+        advance(20_000)
+    assert pipe.getvalue() == ""
+
+
+def _quaternions(draw_values: list[list[float]]) -> np.ndarray:
+    q = np.array(draw_values, dtype=np.float64)
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+quaternion = st.lists(st.floats(-1, 1, allow_nan=False), min_size=4, max_size=4).filter(
+    lambda q: sum(v * v for v in q) > 1e-2
+)
+translation = st.lists(st.floats(-1e4, 1e4, allow_nan=False), min_size=3, max_size=3)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    poses=st.lists(st.tuples(quaternion, translation, st.integers(1, 2)), min_size=1, max_size=10),
+    api=st.sampled_from(sorted(camcal.conventions.API_PRESETS)),
+    reversed_z=st.booleans(),
+)
+def test_posed_lines_are_the_documents_of_their_images(tmp_path_factory, poses, api, reversed_z):
+    """For every COLMAP model of random poses, each line's view and view-projection matrices
+    are those of ``to-gl --json`` for that image (cli/to_gl_cmd.py ``document`` with its pose)."""
+    folder = tmp_path_factory.mktemp("model")
+    (folder / "cameras.txt").write_text("1 PINHOLE 1920 1080 1500 1490 960 540\n2 SIMPLE_PINHOLE 640 480 500 320 240\n")
+    q = _quaternions([p[0] for p in poses])
+    lines = [f"{i + 1} {' '.join(map(repr, q[i].tolist()))} {' '.join(map(repr, p[1]))} {p[2]} img_{i}.png\n\n"
+             for i, p in enumerate(poses)]
+    (folder / "images.txt").write_text("".join(lines))
+    flags = ["--near", "0.05", "--far", "500", "--api", api, *(["--reversed-z"] if reversed_z else [])]
+    status, out, err = run("to-gl", "--input", str(folder), "--all", *flags)
+    assert status == 0, err
+    space = camcal.clip_space(api, reversed_z=reversed_z or None)
+    for line, record in zip(out.splitlines(), camcal.load_all(folder), strict=True):
+        pose = (np.asarray(record.rotation), np.asarray(record.translation))
+        expected = to_gl_cmd.document(record.intrinsics, 0.05, 500.0, "opencv", space, api, "row_major", pose, record)
+        assert strict(line) == json.loads(json.dumps(expected))
