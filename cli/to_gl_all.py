@@ -383,8 +383,8 @@ def run(args: argparse.Namespace) -> int:
     if args.output is not None:
         from camcal.formats._io import write_atomic
 
-        body = ",\n".join(line for chunk in _chunks(n, render, args) for line in chunk)
-        write_atomic(args.output, f"[\n{body}\n]\n")
+        parts = [",\n".join(chunk).encode() for chunk in _chunks(n, render, args)]  # held as bytes, once
+        write_atomic(args.output, b"[\n" + b",\n".join(parts) + b"\n]\n")
         return 0
     stream = sys.stdout
     for chunk in _chunks(n, render, args):
