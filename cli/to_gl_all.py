@@ -66,6 +66,7 @@ NPZ_KEYS = (
 CHUNK = 4096
 """Cameras formatted per step of the JSON output (and of its progress bar)."""
 
+_MIXED = "a CameraBatch holds posed cameras or unposed ones"
 _CAMERA_FLAGS = ("fx", "fy", "cx", "cy", "width", "height")
 _POSE_FLAGS = (("rvec", "--rvec"), ("tvec", "--tvec"), ("rotation", "--R"), ("translation", "--t"))
 
@@ -370,7 +371,16 @@ def run(args: argparse.Namespace) -> int:
     check_flags(args)
     size = tuple(args.image_size) if args.image_size else None
     with progress.status(f"reading {args.input}", quiet=args.quiet):
-        batch = camcal.load_batch(args.input, args.format_in, image_size=size)
+        try:
+            batch = camcal.load_batch(args.input, args.format_in, image_size=size)
+        except CamcalError as error:
+            if not str(error).startswith(_MIXED):
+                raise
+            detail = str(error)[len(_MIXED) :].split("(")[0].strip(" ;")
+            raise CamcalError(
+                f"{args.input}: --all needs every camera posed or none, and this file mixes them ({detail}; "
+                "e.g. Metashape's unaligned cameras); take them one at a time with --name"
+            ) from None
     near, far = planes(args, batch)
     space = camcal.clip_space(
         args.api, depth_range=args.depth_range, reversed_z=args.reversed_z, ndc_y=args.ndc_y, handedness=args.handedness

@@ -188,6 +188,8 @@ def test_flags_that_make_no_sense_with_all_are_named_in_one_error(tmp_path, flag
         (["to-gl", "--input", str(FIXTURES / "colmap_model_text"), "--all", "--near", "1"], "required: --far"),
         (["to-gl", "--input", str(FIXTURES / "llff_poses_bounds.npy"), "--all", "--near", "1e9"], "near"),
         (["to-gl", "--input", "/nonexistent/cameras.csv", "--all", *PLANES], "/nonexistent/cameras.csv"),
+        (["to-gl", "--input", str(FIXTURES / "metashape_cameras.xml"), "--all", *PLANES],
+         "--all needs every camera posed or none, and this file mixes them (cameras[0] is posed and cameras[2] is not"),
         (["to-gl", "--input", str(FIXTURES / "ost.yaml"), "--all", *PLANES, "-o", "/nonexistent/folder/out.npz"],
          "-o /nonexistent/folder/out.npz: folder '/nonexistent/folder' does not exist"),
     ],
