@@ -73,9 +73,7 @@ _POSE_FLAGS = (("rvec", "--rvec"), ("tvec", "--tvec"), ("rotation", "--R"), ("tr
 
 def refused_flags(args: argparse.Namespace) -> list[str]:
     """The flags given with ``--all`` that cannot apply to every camera of a file."""
-    refused = [] if args.input is not None else ["no --input FILE"]
-    if args.name is not None:
-        refused.append("--name")
+    refused = ["--name"] if args.name is not None else []
     refused += [f"--{name}" for name in _CAMERA_FLAGS if getattr(args, name) is not None]
     if args.skew != 0.0:
         refused.append("--skew")
@@ -91,14 +89,14 @@ def refused_flags(args: argparse.Namespace) -> list[str]:
 
 def check_flags(args: argparse.Namespace) -> None:
     """One error naming every flag that ``--all`` cannot take, and an unknown ``-o`` type."""
+    if args.input is None:
+        raise CamcalError("--all needs --input FILE: the file whose cameras it converts")
     refused = refused_flags(args)
     if refused:
+        note = " (--layout applies to JSON output; the .npz holds math matrices)" if "--layout" in refused[-1] else ""
         raise CamcalError(
-            f"--all gives every camera of --input FILE, each with its own intrinsics, pose and name; "
-            f"it cannot take {', '.join(refused)} (--layout applies to JSON output; the .npz holds math matrices)"
-            if any(r.startswith("--layout") for r in refused)
-            else f"--all gives every camera of --input FILE, each with its own intrinsics, pose and name; "
-            f"it cannot take {', '.join(refused)}"
+            "--all gives every camera of --input FILE, each with its own intrinsics, pose and name; "
+            f"it cannot take {', '.join(refused)}{note}"
         )
     if args.output is not None and Path(args.output).suffix.lower() not in SUFFIXES:
         raise CamcalError(

@@ -179,7 +179,7 @@ def test_flags_that_make_no_sense_with_all_are_named_in_one_error(tmp_path, flag
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["to-gl", "--all", *PLANES], "no --input FILE"),
+        (["to-gl", "--all", *PLANES], "--all needs --input FILE"),
         (["to-gl", "--input", str(FIXTURES / "ost.yaml"), "--all", *PLANES, "-o", "OUT.txt"],
          "unknown output type '.txt'; give a file name ending in .npz or .json"),
         (["to-gl", "--input", str(FIXTURES / "ost.yaml"), "--all", *PLANES, "-o", "OUT"], "'(no suffix)'"),
