@@ -131,9 +131,7 @@ class Matrices:
     ``view_projection`` (N, 4, 4), computed by the batch kernels with the single-camera
     functions' conventions (``to-gl --json``: OpenCV pixel convention, ``space``)."""
 
-    def __init__(
-        self, batch: camcal.CameraBatch, near: np.ndarray, far: np.ndarray, space: camcal.ClipSpace
-    ) -> None:
+    def __init__(self, batch: camcal.CameraBatch, near: np.ndarray, far: np.ndarray, space: camcal.ClipSpace) -> None:
         with output.distortion_warnings():  # one warning, with the count of distorted cameras
             self.projection = np.asarray(batch.projection(near, far, api=space))
         self.view: np.ndarray | None = None
@@ -266,8 +264,7 @@ def json_lines(
     assert batch.groups is not None
     first = batch[0].intrinsics  # the layout's distortion entry does not depend on the intrinsics
     group_texts = [
-        json.dumps(camera_layout(first, distortion=d)["distortion"], separators=(",", ":"))
-        for d in batch.distortions
+        json.dumps(camera_layout(first, distortion=d)["distortion"], separators=(",", ":")) for d in batch.distortions
     ]
     skeleton |= {
         "intrinsics": {k: intrinsics[k] for k in ("fx", "fy", "cx", "cy", "skew", "width", "height")},
@@ -399,4 +396,3 @@ def run(args: argparse.Namespace) -> int:
         stream.write("\n".join(chunk) + "\n")
     stream.flush()
     return 0
-

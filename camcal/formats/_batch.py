@@ -189,8 +189,9 @@ class CameraBatch:
         bad = ~((near > 0) & (near < far) & (far < np.inf))
         if bad.any():
             i = int(np.argmax(bad))
-            raise CamcalError(f"near and far must satisfy 0 < near < far < inf; got near[{i}] = {near[i]!r}, "
-                              f"far[{i}] = {far[i]!r}")
+            raise CamcalError(
+                f"near and far must satisfy 0 < near < far < inf; got near[{i}] = {near[i]!r}, far[{i}] = {far[i]!r}"
+            )
         near.setflags(write=False)
         far.setflags(write=False)
         object.__setattr__(self, "near", near)

@@ -182,9 +182,7 @@ def _csv_table(text: str, source: Source) -> tuple[np.ndarray, list[str], Callab
     return values, names, line_of
 
 
-def _check(
-    values: np.ndarray, names: list[str], source: Source, line_of: Callable[[], list[int]] | None
-) -> Intrinsics:
+def _check(values: np.ndarray, names: list[str], source: Source, line_of: Callable[[], list[int]] | None) -> Intrinsics:
     """The (N,) :class:`Intrinsics` of a checked (N, k) table, naming the row and column of
     the first value out of range (``line_of()[i]``: the 0-based CSV line of row ``i``)."""
 
@@ -244,9 +242,7 @@ def _npy_table(data: bytes, source: Source) -> np.ndarray:
         kind = getattr(array, "dtype", type(array).__name__)
         source.fail(None, f"expected a float array of intrinsics, got dtype {kind} (save it with .astype(np.float64))")
     if array.ndim != 2 or array.shape[1] not in (6, 7) or array.shape[0] == 0:
-        source.fail(
-            None, f"expected an N x 6 or N x 7 array ({', '.join(_ALL)} per camera), got shape {array.shape}"
-        )
+        source.fail(None, f"expected an N x 6 or N x 7 array ({', '.join(_ALL)} per camera), got shape {array.shape}")
     return np.asarray(array, dtype=np.float64)
 
 
