@@ -24,6 +24,8 @@ Direct3D or WebGPU render target); ``texture_origin`` overrides it.
 from __future__ import annotations
 
 import os
+import re
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -73,265 +75,216 @@ def _constants(result: DistortedRender) -> dict[str, float]:
     return values
 
 
-def _literal(value: float) -> str:
+def _literal(value: float | bool) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
     text = repr(float(value))
     return text if ("." in text or "e" in text) else text + ".0"
 
 
-# The lens in a C-like subset that GLSL and HLSL share; V2/V3/V4 are the vector types.
-_C_LENS = """
-float radial(float r2) { return (1.0 + r2 * (K1 + r2 * (K2 + r2 * K3))) / (1.0 + r2 * (K4 + r2 * (K5 + r2 * K6))); }
-float radial_slope(float r2) {
-    float n = 1.0 + r2 * (K1 + r2 * (K2 + r2 * K3));
-    float d = 1.0 + r2 * (K4 + r2 * (K5 + r2 * K6));
+# The shader is written once, in a neutral notation that _translate spells as GLSL, HLSL or
+# WGSL: WGSL's declarations (``fn f(a: f32) -> v2 {``, ``let x: f32 = …;``, ``var`` for a local
+# that changes, ``const K: f32 = …;``), the type names f32, i32, bool, v2, v3, v4 (float
+# vectors) and ``mix``. Everything else (operators, if/else, for, swizzles, the built-ins dot,
+# length, floor, min, max, abs, tan) is written the same in all three languages.
+
+# The radial profile of each model (increasing on [0, LIMIT]) and its slope: r a(r^2) for the
+# standard model (r the undistorted normalized radius), theta_d(theta) for the equidistant one.
+_STANDARD_PROFILE = """
+fn radial(r2: f32) -> f32 { return (1.0 + r2 * (K1 + r2 * (K2 + r2 * K3))) / (1.0 + r2 * (K4 + r2 * (K5 + r2 * K6))); }
+fn radial_slope(r2: f32) -> f32 {
+    let n: f32 = 1.0 + r2 * (K1 + r2 * (K2 + r2 * K3));
+    let d: f32 = 1.0 + r2 * (K4 + r2 * (K5 + r2 * K6));
     return ((K1 + r2 * (2.0 * K2 + 3.0 * r2 * K3)) * d - n * (K4 + r2 * (2.0 * K5 + 3.0 * r2 * K6))) / (d * d);
 }
-V2 distort(V2 p) {
-    float r2 = dot(p, p);
-    float a = radial(r2);
-    return V2(p.x * a + 2.0 * P1 * p.x * p.y + P2 * (r2 + 2.0 * p.x * p.x) + r2 * (S1 + S2 * r2),
+fn profile(r: f32) -> f32 { return r * radial(r * r); }
+fn profile_slope(r: f32) -> f32 { return radial(r * r) + 2.0 * r * r * radial_slope(r * r); }
+"""
+
+_FISHEYE_PROFILE = """
+fn profile(t: f32) -> f32 { let t2: f32 = t * t; return t * (1.0 + t2 * (K1 + t2 * (K2 + t2 * (K3 + t2 * K4)))); }
+fn profile_slope(t: f32) -> f32 {
+    let t2: f32 = t * t;
+    return 1.0 + t2 * (3.0 * K1 + t2 * (5.0 * K2 + t2 * (7.0 * K3 + t2 * 9.0 * K4)));
+}
+"""
+
+_INVERT_PROFILE = """
+// the x in [0, LIMIT] with profile(x) = y: safeguarded Newton (bisection where a step leaves the bracket)
+fn invert_profile(y: f32) -> f32 {
+    var lo: f32 = 0.0;
+    var hi: f32 = LIMIT;
+    var x: f32 = min(y, LIMIT);
+    for (var i: i32 = 0; i < 40; i++) {
+        let f: f32 = profile(x) - y;
+        if (f > 0.0) { hi = x; } else { lo = x; }
+        let next: f32 = x - f / profile_slope(x);
+        if (next > lo && next < hi) { x = next; } else { x = 0.5 * (lo + hi); }
+    }
+    return x;
+}
+"""
+
+_STANDARD_UNDISTORT = """
+fn distort(p: v2) -> v2 {
+    let r2: f32 = dot(p, p);
+    let a: f32 = radial(r2);
+    return v2(p.x * a + 2.0 * P1 * p.x * p.y + P2 * (r2 + 2.0 * p.x * p.x) + r2 * (S1 + S2 * r2),
               p.y * a + P1 * (r2 + 2.0 * p.y * p.y) + 2.0 * P2 * p.x * p.y + r2 * (S3 + S4 * r2));
 }
-V4 jacobian(V2 p) {
-    float r2 = dot(p, p);
-    float a = radial(r2);
-    float da = radial_slope(r2);
-    float qx = S1 + 2.0 * S2 * r2;
-    float qy = S3 + 2.0 * S4 * r2;
-    return V4(a + 2.0 * p.x * p.x * da + 2.0 * P1 * p.y + 6.0 * P2 * p.x + 2.0 * p.x * qx,
+fn jacobian(p: v2) -> v4 {
+    let r2: f32 = dot(p, p);
+    let a: f32 = radial(r2);
+    let da: f32 = radial_slope(r2);
+    let qx: f32 = S1 + 2.0 * S2 * r2;
+    let qy: f32 = S3 + 2.0 * S4 * r2;
+    return v4(a + 2.0 * p.x * p.x * da + 2.0 * P1 * p.y + 6.0 * P2 * p.x + 2.0 * p.x * qx,
               2.0 * p.x * p.y * da + 2.0 * P1 * p.x + 2.0 * P2 * p.y + 2.0 * p.y * qx,
               2.0 * p.x * p.y * da + 2.0 * P1 * p.x + 2.0 * P2 * p.y + 2.0 * p.x * qy,
               a + 2.0 * p.y * p.y * da + 6.0 * P1 * p.y + 2.0 * P2 * p.x + 2.0 * p.y * qy);
 }
 // (x, y, valid) = the normalized pinhole point X/Z, Y/Z that the lens images at distorted pd
-V3 undistort(V2 pd) {
-    V3 h = V3(TI00 * pd.x + TI01 * pd.y + TI02, TI10 * pd.x + TI11 * pd.y + TI12, TI20 * pd.x + TI21 * pd.y + TI22);
-    if (h.z <= 0.0) { return V3(0.0, 0.0, 0.0); }
-    V2 t = V2(h.x / h.z, h.y / h.z);
-    float rho = length(t);
-    float lo = 0.0;
-    float hi = LIMIT;
-    float r = min(rho, LIMIT);
-    for (int i = 0; i < 40; i++) {  // safeguarded Newton on r a(r^2) = rho, inside [0, LIMIT]
-        float f = r * radial(r * r) - rho;
-        if (f > 0.0) { hi = r; } else { lo = r; }
-        float next = r - f / (radial(r * r) + 2.0 * r * r * radial_slope(r * r));
-        r = (next > lo && next < hi) ? next : 0.5 * (lo + hi);
+fn undistort(pd: v2) -> v3 {
+    let h: v3 = v3(TI00 * pd.x + TI01 * pd.y + TI02, TI10 * pd.x + TI11 * pd.y + TI12,
+                   TI20 * pd.x + TI21 * pd.y + TI22);
+    if (h.z <= 0.0) { return v3(0.0, 0.0, 0.0); }
+    let t: v2 = h.xy / h.z;
+    let rho: f32 = length(t);
+    let r: f32 = invert_profile(rho);  // r a(r^2) = rho
+    var p: v2 = t;
+    if (rho > 0.0) { p = t * (r / rho); }
+    for (var i: i32 = 0; i < 8; i++) {  // Newton on the full model
+        let e: v2 = distort(p) - t;
+        let j: v4 = jacobian(p);
+        let det: f32 = j.x * j.w - j.y * j.z;
+        p = p - v2(j.w * e.x - j.y * e.y, j.x * e.y - j.z * e.x) / det;
     }
-    V2 p = rho > 0.0 ? t * (r / rho) : t;
-    for (int i = 0; i < 8; i++) {  // Newton on the full model
-        V2 e = distort(p) - t;
-        V4 j = jacobian(p);
-        float det = j.x * j.w - j.y * j.z;
-        p = p - V2(j.w * e.x - j.y * e.y, j.x * e.y - j.z * e.x) / det;
-    }
-    V4 j = jacobian(p);
-    bool ok = length(p) < LIMIT && j.x * j.w - j.y * j.z > 0.0 && length(distort(p) - t) <= TOL * max(1.0, rho);
-    return V3(p.x, p.y, ok ? 1.0 : 0.0);
+    let j: v4 = jacobian(p);
+    let ok: bool = length(p) < LIMIT && j.x * j.w - j.y * j.z > 0.0 && length(distort(p) - t) <= TOL * max(1.0, rho);
+    return v3(p.x, p.y, f32(ok));
 }
 """
 
-_C_FISHEYE = """
-float theta_d(float t) { float t2 = t * t; return t * (1.0 + t2 * (K1 + t2 * (K2 + t2 * (K3 + t2 * K4)))); }
-float theta_d_slope(float t) {
-    float t2 = t * t;
-    return 1.0 + t2 * (3.0 * K1 + t2 * (5.0 * K2 + t2 * (7.0 * K3 + t2 * 9.0 * K4)));
-}
-V3 undistort(V2 pd) {
-    float td = length(pd);
-    float lo = 0.0;
-    float hi = LIMIT;
-    float t = min(td, LIMIT);
-    for (int i = 0; i < 40; i++) {  // safeguarded Newton on theta_d(theta) = td, inside [0, LIMIT]
-        float f = theta_d(t) - td;
-        if (f > 0.0) { hi = t; } else { lo = t; }
-        float next = t - f / theta_d_slope(t);
-        t = (next > lo && next < hi) ? next : 0.5 * (lo + hi);
-    }
-    bool ok = t < LIMIT && t < 1.5707 && abs(theta_d(t) - td) <= TOL * max(1.0, td);
-    float s = td > 0.0 ? tan(t) / td : 1.0;
-    return V3(pd.x * s, pd.y * s, ok ? 1.0 : 0.0);
+_FISHEYE_UNDISTORT = """
+fn undistort(pd: v2) -> v3 {
+    let td: f32 = length(pd);
+    let t: f32 = invert_profile(td);  // theta_d(theta) = td
+    let ok: bool = t < LIMIT && t < 1.5707 && abs(profile(t) - td) <= TOL * max(1.0, td);
+    var s: f32 = 1.0;
+    if (td > 0.0) { s = tan(t) / td; }
+    return v3(pd.x * s, pd.y * s, f32(ok));
 }
 """
 
-_C_PINHOLE = """
-V3 undistort(V2 pd) { return V3(pd.x, pd.y, 1.0); }
+_PINHOLE = """
+fn undistort(pd: v2) -> v3 { return v3(pd.x, pd.y, 1.0); }
 """
 
-_GLSL = """#version 330 core
-// camcal.distortion_shader: {title}
-// Output: {output_doc}
-uniform sampler2D render_image;  // the pinhole render, RGBA; alpha 0 where nothing was drawn
-out vec4 frag_colour;
-{constants}
-{lens}
-vec4 texel(int c, int r) {{ return texelFetch(render_image, ivec2(c, {texel_row}), 0); }}
-vec4 sample_render(vec2 m) {{
-    vec2 n = floor(m + 0.5);
-    vec4 nearest = texel(int(n.x), int(n.y));
-    if ({nearest_only}) {{ return nearest; }}
-    vec2 f = floor(m);
-    vec2 w = m - f;
-    int c = int(f.x);
-    int r = int(f.y);
-    vec4 a = texel(c, r);
-    vec4 b = texel(c + 1, r);
-    vec4 d = texel(c, r + 1);
-    vec4 e = texel(c + 1, r + 1);
-    if (min(min(a.w, b.w), min(d.w, e.w)) < 0.5) {{ return nearest; }}
+_LENS_CODE = {
+    0: _PINHOLE,
+    1: _STANDARD_PROFILE + _INVERT_PROFILE + _STANDARD_UNDISTORT,
+    2: _FISHEYE_PROFILE + _INVERT_PROFILE + _FISHEYE_UNDISTORT,
+}
+
+# load_texel(c, r), the texel at column c and texture row r, comes with each language's
+# resources; texel(c, r) takes image rows (row 0 the top).
+_SAMPLE = """
+fn texel(c: i32, r: i32) -> v4 {
+    var row: i32 = r;
+    if (TEXTURE_ROW0_BOTTOM) { row = i32(RH) - 1 - r; }
+    return load_texel(c, row);
+}
+fn sample_render(m: v2) -> v4 {
+    let n: v2 = floor(m + 0.5);
+    let nearest: v4 = texel(i32(n.x), i32(n.y));
+    if (NEAREST_ONLY) { return nearest; }
+    let f: v2 = floor(m);
+    let w: v2 = m - f;
+    let c: i32 = i32(f.x);
+    let r: i32 = i32(f.y);
+    let a: v4 = texel(c, r);
+    let b: v4 = texel(c + 1, r);
+    let d: v4 = texel(c, r + 1);
+    let e: v4 = texel(c + 1, r + 1);
+    if (min(min(a.w, b.w), min(d.w, e.w)) < 0.5) { return nearest; }
     return mix(mix(a, b, w.x), mix(d, e, w.x), w.y);
-}}
-void main() {{
-    float u = gl_FragCoord.x - 0.5;
-    float v = H - gl_FragCoord.y - 0.5;  // lower-left window origin; OpenCV rows count from the top
-    float yd = (v - CY) / FY;
-    vec3 p = undistort(vec2((u - CX - SKEW * yd) / FX, yd));
-    vec2 m = vec2(RFX * p.x + RCX, RFY * p.y + RCY);
-    {finish}
-}}
-"""
-
-_HLSL = """// camcal.distortion_shader: {title}
-// Output: {output_doc}
-[[vk::binding(0, 0)]] Texture2D<float4> render_image : register(t0);  // the pinhole render, RGBA
-{constants}
-{lens}
-float4 texel(int c, int r) {{ return render_image.Load(int3(c, {texel_row}, 0)); }}
-float4 sample_render(float2 m) {{
-    float2 n = floor(m + 0.5);
-    float4 nearest = texel(int(n.x), int(n.y));
-    if ({nearest_only}) {{ return nearest; }}
-    float2 f = floor(m);
-    float2 w = m - f;
-    int c = int(f.x);
-    int r = int(f.y);
-    float4 a = texel(c, r);
-    float4 b = texel(c + 1, r);
-    float4 d = texel(c, r + 1);
-    float4 e = texel(c + 1, r + 1);
-    if (min(min(a.w, b.w), min(d.w, e.w)) < 0.5) {{ return nearest; }}
-    return lerp(lerp(a, b, w.x), lerp(d, e, w.x), w.y);
-}}
-float4 main(float4 position : SV_Position) : SV_Target0 {{
-    float u = position.x - 0.5;
-    float v = position.y - 0.5;  // top-left window origin
-    float yd = (v - CY) / FY;
-    float3 p = undistort(float2((u - CX - SKEW * yd) / FX, yd));
-    float2 m = float2(RFX * p.x + RCX, RFY * p.y + RCY);
-    {finish}
-}}
-"""
-
-_WGSL_LENS = """
-fn radial(r2: f32) -> f32 { return (1.0 + r2 * (K1 + r2 * (K2 + r2 * K3))) / (1.0 + r2 * (K4 + r2 * (K5 + r2 * K6))); }
-fn radial_slope(r2: f32) -> f32 {
-    let n = 1.0 + r2 * (K1 + r2 * (K2 + r2 * K3));
-    let d = 1.0 + r2 * (K4 + r2 * (K5 + r2 * K6));
-    return ((K1 + r2 * (2.0 * K2 + 3.0 * r2 * K3)) * d - n * (K4 + r2 * (2.0 * K5 + 3.0 * r2 * K6))) / (d * d);
 }
-fn distort(p: vec2<f32>) -> vec2<f32> {
-    let r2 = dot(p, p);
-    let a = radial(r2);
-    return vec2<f32>(p.x * a + 2.0 * P1 * p.x * p.y + P2 * (r2 + 2.0 * p.x * p.x) + r2 * (S1 + S2 * r2),
-                     p.y * a + P1 * (r2 + 2.0 * p.y * p.y) + 2.0 * P2 * p.x * p.y + r2 * (S3 + S4 * r2));
-}
-fn jacobian(p: vec2<f32>) -> vec4<f32> {
-    let r2 = dot(p, p);
-    let a = radial(r2);
-    let da = radial_slope(r2);
-    let qx = S1 + 2.0 * S2 * r2;
-    let qy = S3 + 2.0 * S4 * r2;
-    return vec4<f32>(a + 2.0 * p.x * p.x * da + 2.0 * P1 * p.y + 6.0 * P2 * p.x + 2.0 * p.x * qx,
-                     2.0 * p.x * p.y * da + 2.0 * P1 * p.x + 2.0 * P2 * p.y + 2.0 * p.y * qx,
-                     2.0 * p.x * p.y * da + 2.0 * P1 * p.x + 2.0 * P2 * p.y + 2.0 * p.x * qy,
-                     a + 2.0 * p.y * p.y * da + 6.0 * P1 * p.y + 2.0 * P2 * p.x + 2.0 * p.y * qy);
-}
-fn undistort(pd: vec2<f32>) -> vec3<f32> {
-    let h = vec3<f32>(TI00 * pd.x + TI01 * pd.y + TI02, TI10 * pd.x + TI11 * pd.y + TI12,
-                      TI20 * pd.x + TI21 * pd.y + TI22);
-    if (h.z <= 0.0) { return vec3<f32>(0.0, 0.0, 0.0); }
-    let t = h.xy / h.z;
-    let rho = length(t);
-    var lo = 0.0;
-    var hi = LIMIT;
-    var r = min(rho, LIMIT);
-    for (var i = 0; i < 40; i++) {
-        let f = r * radial(r * r) - rho;
-        if (f > 0.0) { hi = r; } else { lo = r; }
-        let next = r - f / (radial(r * r) + 2.0 * r * r * radial_slope(r * r));
-        r = select(0.5 * (lo + hi), next, next > lo && next < hi);
-    }
-    var p = select(t, t * (r / rho), rho > 0.0);
-    for (var i = 0; i < 8; i++) {
-        let e = distort(p) - t;
-        let j = jacobian(p);
-        let det = j.x * j.w - j.y * j.z;
-        p = p - vec2<f32>(j.w * e.x - j.y * e.y, j.x * e.y - j.z * e.x) / det;
-    }
-    let j = jacobian(p);
-    let ok = length(p) < LIMIT && j.x * j.w - j.y * j.z > 0.0 && length(distort(p) - t) <= TOL * max(1.0, rho);
-    return vec3<f32>(p.x, p.y, select(0.0, 1.0, ok));
+// the output at the distorted image's pixel (u, v), OpenCV convention
+fn shade(u: f32, v: f32) -> v4 {
+    let yd: f32 = (v - CY) / FY;
+    let p: v3 = undistort(v2((u - CX - SKEW * yd) / FX, yd));
+    let m: v2 = v2(RFX * p.x + RCX, RFY * p.y + RCY);
+    if (COORDINATES) { return v4(m.x, m.y, p.z, 1.0); }
+    if (p.z == 0.0) { return v4(0.0, 0.0, 0.0, 0.0); }
+    return sample_render(m);
 }
 """
 
-_WGSL_FISHEYE = """
-fn theta_d(t: f32) -> f32 { let t2 = t * t; return t * (1.0 + t2 * (K1 + t2 * (K2 + t2 * (K3 + t2 * K4)))); }
-fn theta_d_slope(t: f32) -> f32 {
-    let t2 = t * t;
-    return 1.0 + t2 * (3.0 * K1 + t2 * (5.0 * K2 + t2 * (7.0 * K3 + t2 * 9.0 * K4)));
-}
-fn undistort(pd: vec2<f32>) -> vec3<f32> {
-    let td = length(pd);
-    var lo = 0.0;
-    var hi = LIMIT;
-    var t = min(td, LIMIT);
-    for (var i = 0; i < 40; i++) {
-        let f = theta_d(t) - td;
-        if (f > 0.0) { hi = t; } else { lo = t; }
-        let next = t - f / theta_d_slope(t);
-        t = select(0.5 * (lo + hi), next, next > lo && next < hi);
-    }
-    let ok = t < LIMIT && t < 1.5707 && abs(theta_d(t) - td) <= TOL * max(1.0, td);
-    let s = select(1.0, tan(t) / td, td > 0.0);
-    return vec3<f32>(pd.x * s, pd.y * s, select(0.0, 1.0, ok));
-}
-"""
 
-_WGSL_PINHOLE = """
-fn undistort(pd: vec2<f32>) -> vec3<f32> { return vec3<f32>(pd.x, pd.y, 1.0); }
-"""
+@dataclass(frozen=True)
+class _Language:
+    """What one shading language spells its own way; the rest is the neutral code translated."""
 
-_WGSL = """// camcal.distortion_shader: {title}
-// Output: {output_doc}
-@group(0) @binding(0) var render_image: texture_2d<f32>;  // the pinhole render, RGBA
-{constants}
-{lens}
-fn texel(c: i32, r: i32) -> vec4<f32> {{ return textureLoad(render_image, vec2<i32>(c, {texel_row}), 0); }}
-fn sample_render(m: vec2<f32>) -> vec4<f32> {{
-    let n = floor(m + 0.5);
-    let nearest = texel(i32(n.x), i32(n.y));
-    if ({nearest_only}) {{ return nearest; }}
-    let f = floor(m);
-    let w = m - f;
-    let c = i32(f.x);
-    let r = i32(f.y);
-    let a = texel(c, r);
-    let b = texel(c + 1, r);
-    let d = texel(c, r + 1);
-    let e = texel(c + 1, r + 1);
-    if (min(min(a.w, b.w), min(d.w, e.w)) < 0.5) {{ return nearest; }}
-    return mix(mix(a, b, w.x), mix(d, e, w.x), w.y);
-}}
-@fragment
-fn fragment_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {{
-    let u = position.x - 0.5;
-    let v = position.y - 0.5;  // top-left window origin
-    let yd = (v - CY) / FY;
-    let p = undistort(vec2<f32>((u - CX - SKEW * yd) / FX, yd));
-    let m = vec2<f32>(RFX * p.x + RCX, RFY * p.y + RCY);
-    {finish}
-}}
-"""
+    words: dict[str, str]  # the neutral type names (and mix) in this language
+    const: str  # the keyword(s) declaring a constant in a C-like language; "" for WGSL
+    version: str  # the first line (GLSL's #version), or ""
+    resources: str  # the render texture (binding 0), the output, and load_texel(c, r)
+    entry: str  # the entry point: shade() at the fragment's OpenCV pixel
+
+
+_LANGUAGES = {
+    "glsl": _Language(
+        {"f32": "float", "i32": "int", "v2": "vec2", "v3": "vec3", "v4": "vec4"},
+        "const",
+        "#version 330 core\n",
+        "uniform sampler2D render_image;  // the pinhole render, RGBA; alpha 0 where nothing was drawn\n"
+        "out vec4 frag_colour;\n"
+        "vec4 load_texel(int c, int r) { return texelFetch(render_image, ivec2(c, r), 0); }\n",
+        "void main() {  // lower-left window origin; OpenCV rows count from the top\n"
+        "    frag_colour = shade(gl_FragCoord.x - 0.5, H - gl_FragCoord.y - 0.5);\n}\n",
+    ),
+    "hlsl": _Language(
+        {"f32": "float", "i32": "int", "v2": "float2", "v3": "float3", "v4": "float4", "mix": "lerp"},
+        "static const",
+        "",
+        "[[vk::binding(0, 0)]] Texture2D<float4> render_image : register(t0);  // the pinhole render, RGBA\n"
+        "float4 load_texel(int c, int r) { return render_image.Load(int3(c, r, 0)); }\n",
+        "float4 main(float4 position : SV_Position) : SV_Target0 {  // top-left window origin\n"
+        "    return shade(position.x - 0.5, position.y - 0.5);\n}\n",
+    ),
+    "wgsl": _Language(
+        {"v2": "vec2<f32>", "v3": "vec3<f32>", "v4": "vec4<f32>"},
+        "",
+        "",
+        "@group(0) @binding(0) var render_image: texture_2d<f32>;  // the pinhole render, RGBA\n"
+        "fn load_texel(c: i32, r: i32) -> vec4<f32> { return textureLoad(render_image, vec2<i32>(c, r), 0); }\n",
+        "@fragment  // top-left window origin\n"
+        "fn fragment_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {\n"
+        "    return shade(position.x - 0.5, position.y - 0.5);\n}\n",
+    ),
+}
+
+
+def _translate(code: str, language: _Language) -> str:
+    """The neutral code in ``language``: C-like declarations (``T name``, ``T f(T a)``) unless
+    it is WGSL, then the language's names for the neutral types."""
+    if language.const:
+        code = re.sub(r"\bfn (\w+)\(([^)]*)\) -> (\w+)", _c_function, code)
+        code = re.sub(r"\b(?:let|var) (\w+): (\w+)", _c_declaration, code)
+        code = re.sub(r"\bconst (\w+): (\w+)", lambda m: f"{language.const} {_c_declaration(m)}", code)
+    return re.sub(r"\b\w+\b", lambda m: language.words.get(m[0], m[0]), code)
+
+
+def _c_declaration(match: re.Match[str]) -> str:
+    """``name: T`` as C declares it: ``T name``."""
+    return f"{match[2]} {match[1]}"
+
+
+def _c_function(match: re.Match[str]) -> str:
+    """``fn f(a: T, …) -> R`` as C declares it: ``R f(T a, …)``."""
+    parameters = re.sub(r"(\w+): (\w+)", _c_declaration, match[2])
+    return f"{match[3]} {match[1]}({parameters})"
+
 
 FULLSCREEN_VERTEX = {
     "glsl": "#version 330 core\nvoid main() {\n"
@@ -388,42 +341,26 @@ def distortion_shader(
             "(use result.warp or its map)"
         )
     lens = lens_from_camera(result.camera)
-    values = _constants(result)
-    if language == "wgsl":
-        constants = "\n".join(f"const {k}: f32 = {_literal(v)};" for k, v in values.items())
-        lens_code = {0: _WGSL_PINHOLE, 1: _WGSL_LENS, 2: _WGSL_FISHEYE}[_MODEL[lens.model]]
-        vec4, template = "vec4<f32>", _WGSL
-    else:
-        prefix = "const float" if language == "glsl" else "static const float"
-        constants = "\n".join(f"{prefix} {k} = {_literal(v)};" for k, v in values.items())
-        lens_code = {0: _C_PINHOLE, 1: _C_LENS, 2: _C_FISHEYE}[_MODEL[lens.model]]
-        names = ("vec2", "vec3", "vec4") if language == "glsl" else ("float2", "float3", "float4")
-        for short, full in zip(("V2", "V3", "V4"), names, strict=True):
-            lens_code = lens_code.replace(short, full)
-        vec4, template = ("vec4" if language == "glsl" else "float4"), (_GLSL if language == "glsl" else _HLSL)
-    texel_row = "int(RH) - 1 - r" if origin == "bottom" else "r"
-    if language == "wgsl":
-        texel_row = "i32(RH) - 1 - r" if origin == "bottom" else "r"
+    switches = {
+        "COORDINATES": output == "coordinates",
+        "NEAREST_ONLY": interpolation == "nearest",
+        "TEXTURE_ROW0_BOTTOM": origin == "bottom",
+    }
+    constants = [f"const {name}: f32 = {_literal(value)};" for name, value in _constants(result).items()]
+    constants += [f"const {name}: bool = {_literal(value)};" for name, value in switches.items()]
     if output == "coordinates":
-        finish = f"return {vec4}(m.x, m.y, p.z, 1.0);"
         output_doc = "(map_x, map_y, valid, 1): the render pixel (OpenCV convention) this pixel samples"
     else:
-        finish = f"if (p.z == 0.0) {{ return {vec4}(0.0, 0.0, 0.0, 0.0); }}\n    return sample_render(m);"
         output_doc = f"the render sampled ({interpolation}) at the lens's ray; alpha 0 where the lens sees none"
-    if language == "glsl":
-        finish = finish.replace("return ", "frag_colour = ").replace(";", "; return;")
     title = (
         f"{lens.model} camera {lens.width}x{lens.height} from a {int(result.render_intrinsics.width)}x"
         f"{int(result.render_intrinsics.height)} pinhole render; texture row 0 = its {origin} row"
     )
-    return template.format(
-        title=title,
-        output_doc=output_doc,
-        constants=constants,
-        lens=lens_code,
-        texel_row=texel_row,
-        nearest_only="true" if interpolation == "nearest" else "false",
-        finish=finish,
+    spelling = _LANGUAGES[language]
+    return (
+        f"{spelling.version}// camcal.distortion_shader: {title}\n// Output: {output_doc}\n{spelling.resources}"
+        + _translate("\n".join(constants) + _LENS_CODE[_MODEL[lens.model]] + _SAMPLE, spelling)
+        + spelling.entry
     )
 
 
