@@ -58,7 +58,7 @@ with the reading that converts it (:func:`camcal.convert_pixel_convention`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -126,6 +126,18 @@ _PAIRS = 256  # candidate look-at points from this many pairs of optical axes
 _FLIP_Y = np.diag([1.0, -1.0, 1.0])
 
 
+def _json_fields(record: Any, *names: str) -> dict[str, Any]:
+    """The named attributes of a report record, JSON-ready: tuples as lists, records (and
+    tuples of them) by their own ``to_dict``."""
+
+    def ready(value: Any) -> Any:
+        if isinstance(value, tuple):
+            return [ready(item) for item in value]
+        return value.to_dict() if hasattr(value, "to_dict") else value
+
+    return {name: ready(getattr(record, name)) for name in names}
+
+
 @dataclass(frozen=True)
 class Reading:
     """One reading a finding proposes: its ``name`` (a key of :data:`READINGS`), what it
@@ -137,12 +149,7 @@ class Reading:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: name, description, fixes (the count) and cameras."""
-        return {
-            "name": self.name,
-            "description": self.description,
-            "fixes": len(self.fixes),
-            "cameras": list(self.fixes),
-        }
+        return {**_json_fields(self, "name", "description"), "fixes": len(self.fixes), "cameras": list(self.fixes)}
 
 
 @dataclass(frozen=True)
@@ -174,16 +181,8 @@ class Finding:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form of the finding."""
-        return {
-            "kind": self.kind,
-            "summary": self.summary,
-            "cameras": list(self.cameras),
-            "indices": list(self.indices),
-            "evidence": self.evidence,
-            "readings": [r.to_dict() for r in self.readings],
-            "fix": self.fix,
-            "fix_cameras": len(self.fix_indices),
-        }
+        fields = _json_fields(self, "kind", "summary", "cameras", "indices", "evidence", "readings", "fix")
+        return {**fields, "fix_cameras": len(self.fix_indices)}
 
 
 @dataclass(frozen=True)
@@ -211,14 +210,8 @@ class DatasetReport:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form of the report (every number finite)."""
-        return {
-            "clean": self.clean,
-            "cameras": self.camera_count,
-            "posed": self.posed_count,
-            "scene": self.scene,
-            "findings": [f.to_dict() for f in self.findings],
-            "notes": list(self.notes),
-        }
+        fields = _json_fields(self, "scene", "findings", "notes")
+        return {"clean": self.clean, "cameras": self.camera_count, "posed": self.posed_count, **fields}
 
     def text(self) -> str:
         """The report as lines of text, one block per finding."""
@@ -270,6 +263,17 @@ def _label(camera: Camera, index: int) -> str:
     return camera.name if camera.name else f"#{index}"
 
 
+def _labels(cameras: Sequence[Camera], indices: Iterable[int]) -> tuple[str, ...]:
+    """The labels of ``cameras[i]`` for i in ``indices``."""
+    return tuple(_label(cameras[i], i) for i in indices)
+
+
+def _size_and_principal_point(camera: Camera) -> tuple[float, float, float, float]:
+    """W, H, cx, cy of one camera, as floats."""
+    K = camera.intrinsics
+    return float(K.width), float(K.height), float(K.cx), float(K.cy)
+
+
 def _rigid(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     """[[R, t], [0, 0, 0, 1]] of shape (*, 4, 4)."""
     T = np.zeros((*R.shape[:-2], 4, 4))
@@ -279,44 +283,38 @@ def _rigid(R: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 def _read_as(name: str, R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World-to-camera OpenCV extrinsics when the record's (R, t) meant reading ``name``."""
-    if name == "inverted":
-        R_o, t_o = extrinsics_from_pose(_rigid(R, t), convention="opencv")
-        return np.asarray(R_o), np.asarray(t_o)
-    if name == "opengl_axes":
-        R_o, t_o = extrinsics_from_pose(pose_from_extrinsics(R, t, convention="opencv"), convention="opengl")
-        return np.asarray(R_o), np.asarray(t_o)
-    if name == "inverted_opengl":
-        R_o, t_o = extrinsics_from_pose(_rigid(R, t), convention="opengl")
-        return np.asarray(R_o), np.asarray(t_o)
+    if name == "y_flip":
+        return _FLIP_Y @ R @ _FLIP_Y, t @ _FLIP_Y
     if name == "extrinsics_as_opengl_pose":
         T = np.asarray(pose_from_extrinsics(R, t, convention="opengl"))
         return T[..., :3, :3], T[..., :3, 3]
-    if name == "y_flip":
-        return _FLIP_Y @ R @ _FLIP_Y, t @ _FLIP_Y
-    raise CamcalError(f"reading must be one of {', '.join(map(repr, _POSE_READINGS))}; got {name!r}")
+    # the other readings: the record holds a camera-to-world pose with these camera axes
+    if name == "inverted":
+        pose, axes = _rigid(R, t), "opencv"
+    elif name == "opengl_axes":
+        pose, axes = np.asarray(pose_from_extrinsics(R, t, convention="opencv")), "opengl"
+    elif name == "inverted_opengl":
+        pose, axes = _rigid(R, t), "opengl"
+    else:
+        raise CamcalError(f"reading must be one of {', '.join(map(repr, _POSE_READINGS))}; got {name!r}")
+    R_o, t_o = extrinsics_from_pose(pose, convention=axes)
+    return np.asarray(R_o), np.asarray(t_o)
+
+
+_PRINCIPAL_POINT_READINGS = {
+    "corner_principal_point": ("corner", "opencv"),
+    "opencv_principal_point": ("opencv", "corner"),
+}
+"""The principal-point readings: the pixel convention the file's numbers were in, and the file's own."""
 
 
 def _apply_reading(name: str, camera: Camera) -> Camera:
-    K = camera.intrinsics
-    if name == "corner_principal_point":
-        return Camera(
-            convert_pixel_convention(K, source="corner", target="opencv"),
-            camera.distortion,
-            camera.rotation,
-            camera.translation,
-            camera.name,
-            camera.source_format,
-        )
-    if name == "opencv_principal_point":
-        return Camera(
-            convert_pixel_convention(K, source="opencv", target="corner"),
-            camera.distortion,
-            camera.rotation,
-            camera.translation,
-            camera.name,
-            camera.source_format,
-        )
-    R, t = _read_as(name, np.asarray(camera.rotation), np.asarray(camera.translation))
+    K, R, t = camera.intrinsics, camera.rotation, camera.translation
+    if name in _PRINCIPAL_POINT_READINGS:
+        source, target = _PRINCIPAL_POINT_READINGS[name]
+        K = convert_pixel_convention(K, source=source, target=target)
+    else:
+        R, t = _read_as(name, np.asarray(R), np.asarray(t))
     return Camera(K, camera.distortion, R, t, camera.name, camera.source_format)
 
 
@@ -558,7 +556,7 @@ def _looks_away(
     if not flagged.any():
         return [], scene
     angles = {name: r.angles_deg(target) for name, r in rigs.items()}
-    labels = [_label(cameras[i], i) for i in posed]
+    labels = _labels(cameras, posed)
     flagged_at = np.flatnonzero(flagged)
     readings = []
     for name in _POSE_READINGS:
@@ -616,7 +614,7 @@ def _non_rigid(cameras: Sequence[Camera], posed: list[int]) -> list[Finding]:
     bad = np.flatnonzero(error > _RIGID_TOLERANCE)
     if not len(bad):
         return []
-    labels = tuple(_label(cameras[posed[k]], posed[k]) for k in bad)
+    labels = _labels(cameras, (posed[k] for k in bad))
     return [
         Finding(
             "non_rigid_rotation",
@@ -716,7 +714,7 @@ def _outlier_intrinsics(cameras: Sequence[Camera]) -> list[Finding]:
                 "outlier_intrinsics",
                 f"{len(indices)} of the {len(members)} cameras of size {width}x{height} have intrinsics far from the "
                 f"group's: {which}",
-                tuple(_label(cameras[i], i) for i in indices),
+                _labels(cameras, indices),
                 indices,
                 evidence,
             )
@@ -737,61 +735,56 @@ def _file_convention(camera: Camera) -> str | None:
 def _pixel_convention(cameras: Sequence[Camera]) -> list[Finding]:
     flagged: dict[str, list[int]] = {"corner_principal_point": [], "opencv_principal_point": []}
     for index, camera in enumerate(cameras):
-        K, convention = camera.intrinsics, _file_convention(camera)
-        W, H, cx, cy = float(K.width), float(K.height), float(K.cx), float(K.cy)
+        convention = _file_convention(camera)
+        W, H, cx, cy = _size_and_principal_point(camera)
         if convention == "opencv" and cx == W / 2 and cy == H / 2:
             flagged["corner_principal_point"].append(index)
         elif convention == "corner" and cx + 0.5 == (W - 1) / 2 and cy + 0.5 == (H - 1) / 2:
             flagged["opencv_principal_point"].append(index)
-    findings = []
-    for reading, indices in flagged.items():
-        if not indices:
-            continue
-        labels = tuple(_label(cameras[i], i) for i in indices)
-        formats = sorted({str(cameras[i].source_format) for i in indices})
-        if reading == "corner_principal_point":
-            stated = "exactly (W/2, H/2), the image centre in the corner convention"
-            fixed = "(W-1)/2, (H-1)/2"
-        else:
-            stated = "exactly ((W-1)/2, (H-1)/2), the image centre in OpenCV's convention"
-            fixed = "W/2, H/2"
-        findings.append(
-            Finding(
-                "pixel_convention",
-                f"{len(indices)} camera{'s' if len(indices) != 1 else ''} of a {', '.join(formats)} file "
-                f"({PIXEL_CONVENTIONS.get(formats[0], 'its')} pixel convention) "
-                f"{'have' if len(indices) != 1 else 'has'} the principal point {stated}: half a pixel off; the "
-                f"centre in the file's convention is {fixed}",
-                labels,
-                tuple(indices),
-                {
-                    "principal_point_in_file": {
-                        labels[k]: [
-                            float(cameras[i].intrinsics.cx)
-                            + (0.5 if _file_convention(cameras[i]) == "corner" else 0.0),
-                            float(cameras[i].intrinsics.cy)
-                            + (0.5 if _file_convention(cameras[i]) == "corner" else 0.0),
-                        ]
-                        for k, i in enumerate(indices)
-                    },
-                    "image_size": {
-                        labels[k]: [int(cameras[i].intrinsics.width), int(cameras[i].intrinsics.height)]
-                        for k, i in enumerate(indices)
-                    },
-                },
-                (Reading(reading, READINGS[reading], labels),),
-                reading,
-                tuple(indices),
-            )
-        )
-    return findings
+    return [_half_pixel_finding(cameras, reading, indices) for reading, indices in flagged.items() if indices]
+
+
+def _half_pixel_finding(cameras: Sequence[Camera], reading: str, indices: list[int]) -> Finding:
+    """The pixel_convention finding of the cameras ``indices`` that ``reading`` fixes."""
+    labels = _labels(cameras, indices)
+    formats = sorted({str(cameras[i].source_format) for i in indices})
+    if reading == "corner_principal_point":
+        stated = "exactly (W/2, H/2), the image centre in the corner convention"
+        fixed = "(W-1)/2, (H-1)/2"
+    else:
+        stated = "exactly ((W-1)/2, (H-1)/2), the image centre in OpenCV's convention"
+        fixed = "W/2, H/2"
+    return Finding(
+        "pixel_convention",
+        f"{len(indices)} camera{'s' if len(indices) != 1 else ''} of a {', '.join(formats)} file "
+        f"({PIXEL_CONVENTIONS.get(formats[0], 'its')} pixel convention) "
+        f"{'have' if len(indices) != 1 else 'has'} the principal point {stated}: half a pixel off; the "
+        f"centre in the file's convention is {fixed}",
+        labels,
+        tuple(indices),
+        {
+            "principal_point_in_file": {
+                labels[k]: [
+                    float(cameras[i].intrinsics.cx) + (0.5 if _file_convention(cameras[i]) == "corner" else 0.0),
+                    float(cameras[i].intrinsics.cy) + (0.5 if _file_convention(cameras[i]) == "corner" else 0.0),
+                ]
+                for k, i in enumerate(indices)
+            },
+            "image_size": {
+                labels[k]: [int(cameras[i].intrinsics.width), int(cameras[i].intrinsics.height)]
+                for k, i in enumerate(indices)
+            },
+        },
+        (Reading(reading, READINGS[reading], labels),),
+        reading,
+        tuple(indices),
+    )
 
 
 def _image_size(cameras: Sequence[Camera]) -> list[Finding]:
     reasons: dict[str, list[tuple[int, dict[str, Any]]]] = {"outside": [], "swapped": [], "scaled": []}
     for index, camera in enumerate(cameras):
-        K = camera.intrinsics
-        W, H, cx, cy = float(K.width), float(K.height), float(K.cx), float(K.cy)
+        W, H, cx, cy = _size_and_principal_point(camera)
         implied = (2 * (cx + 0.5), 2 * (cy + 0.5))  # the image whose centre (OpenCV) is (cx, cy)
         figures = {
             "image_size": [int(W), int(H)],
@@ -811,33 +804,33 @@ def _image_size(cameras: Sequence[Camera]) -> list[Finding]:
             and abs(implied[1] - H) > 2
         ):
             reasons["scaled"].append((index, {**figures, "scale": math.sqrt(sx * sy)}))
-    texts = {
-        "outside": "the principal point lies outside the image: the intrinsics belong to another image size or crop",
-        "swapped": "the principal point is the centre of the image with width and height swapped (a rotated or "
-        "portrait image?)",
-        "scaled": "the principal point is the centre of an image scaled by the same factor in x and y: the "
-        "intrinsics are for another resolution (rescale with camcal.scale_intrinsics)",
-    }
-    findings = []
-    for reason, entries in reasons.items():
-        if not entries:
-            continue
-        labels = tuple(_label(cameras[i], i) for i, _ in entries)
-        first = entries[0][1]
-        detail = (
-            f" (e.g. {labels[0]}: {first['image_size'][0]}x{first['image_size'][1]}, principal point "
-            f"{_fmt(first['principal_point'][0])}, {_fmt(first['principal_point'][1])})"
-        )
-        findings.append(
-            Finding(
-                "image_size",
-                f"{len(entries)} camera{'s' if len(entries) != 1 else ''}: {texts[reason]}{detail}",
-                labels,
-                tuple(i for i, _ in entries),
-                {"reason": reason, "cameras": {labels[k]: figures for k, (_, figures) in enumerate(entries)}},
-            )
-        )
-    return findings
+    return [_image_size_finding(cameras, reason, entries) for reason, entries in reasons.items() if entries]
+
+
+_IMAGE_SIZE_REASONS = {
+    "outside": "the principal point lies outside the image: the intrinsics belong to another image size or crop",
+    "swapped": "the principal point is the centre of the image with width and height swapped (a rotated or "
+    "portrait image?)",
+    "scaled": "the principal point is the centre of an image scaled by the same factor in x and y: the "
+    "intrinsics are for another resolution (rescale with camcal.scale_intrinsics)",
+}
+
+
+def _image_size_finding(cameras: Sequence[Camera], reason: str, entries: list[tuple[int, dict[str, Any]]]) -> Finding:
+    """The image_size finding of the cameras (index, figures) in ``entries``, for ``reason``."""
+    labels = _labels(cameras, (i for i, _ in entries))
+    first = entries[0][1]
+    detail = (
+        f" (e.g. {labels[0]}: {first['image_size'][0]}x{first['image_size'][1]}, principal point "
+        f"{_fmt(first['principal_point'][0])}, {_fmt(first['principal_point'][1])})"
+    )
+    return Finding(
+        "image_size",
+        f"{len(entries)} camera{'s' if len(entries) != 1 else ''}: {_IMAGE_SIZE_REASONS[reason]}{detail}",
+        labels,
+        tuple(i for i, _ in entries),
+        {"reason": reason, "cameras": {labels[k]: figures for k, (_, figures) in enumerate(entries)}},
+    )
 
 
 def _points_array(points: Any) -> np.ndarray | None:
@@ -959,31 +952,26 @@ def check_pose_matrices(matrices: Any, names: Sequence[str] | None = None) -> li
     findings = []
     mirrored = np.flatnonzero(det < 0)
     if len(mirrored):
-        shown = tuple(labels[k] for k in mirrored)
         findings.append(
-            Finding(
-                "non_rigid_rotation",
-                f"{len(mirrored)} pose matri{'ces are' if len(mirrored) != 1 else 'x is'} mirrored (det = "
-                f"{_fmt(float(np.median(det[mirrored])))}): a y flip (or another single-axis flip) applied to the "
-                "world or to the camera axes but not to both; flip the same axis on the other side (A · diag(1, -1, 1) "
-                "for the camera, diag(1, -1, 1) · A for the world) to get a rotation",
-                shown,
-                tuple(int(k) for k in mirrored),
+            _pose_matrix_finding(
+                labels,
+                mirrored,
+                f"mirrored (det = {_fmt(float(np.median(det[mirrored])))}): a y flip (or another single-axis flip) "
+                "applied to the world or to the camera axes but not to both; flip the same axis on the other side "
+                "(A · diag(1, -1, 1) for the camera, diag(1, -1, 1) · A for the world) to get a rotation",
                 {"det": {labels[k]: float(det[k]) for k in mirrored}},
-                (Reading("y_flip", "a y flip applied to one side only (world or camera axes)", shown),),
+                y_flip="a y flip applied to one side only (world or camera axes)",
             )
         )
     scaled = np.flatnonzero((det >= 0) & (error > _RIGID_TOLERANCE))
     if len(scaled):
-        shown = tuple(labels[k] for k in scaled)
         findings.append(
-            Finding(
-                "non_rigid_rotation",
-                f"{len(scaled)} pose matri{'ces are' if len(scaled) != 1 else 'x is'} not a rotation (max |A Aᵀ - I| = "
-                f"{float(error[scaled].max()):.3g}; singular values {', '.join(_fmt(v) for v in singular[scaled[0]])} "
-                "for the first): scaled or sheared; divide out the scale or take the nearest rotation (SVD)",
-                shown,
-                tuple(int(k) for k in scaled),
+            _pose_matrix_finding(
+                labels,
+                scaled,
+                f"not a rotation (max |A Aᵀ - I| = {float(error[scaled].max()):.3g}; singular values "
+                f"{', '.join(_fmt(v) for v in singular[scaled[0]])} for the first): scaled or sheared; divide out "
+                "the scale or take the nearest rotation (SVD)",
                 {
                     "singular_values": {labels[k]: [float(v) for v in singular[k]] for k in scaled},
                     "max_abs_AAt_minus_I": {labels[k]: float(error[k]) for k in scaled},
@@ -991,3 +979,14 @@ def check_pose_matrices(matrices: Any, names: Sequence[str] | None = None) -> li
             )
         )
     return findings
+
+
+def _pose_matrix_finding(
+    labels: list[str], indices: np.ndarray, what: str, evidence: dict[str, Any], *, y_flip: str | None = None
+) -> Finding:
+    """The non_rigid_rotation finding "<n> pose matrices are <what>" of the matrices ``indices``;
+    ``y_flip``: what the y_flip reading that explains them means, or None (no reading does)."""
+    shown = tuple(labels[k] for k in indices)
+    summary = f"{len(indices)} pose matri{'ces are' if len(indices) != 1 else 'x is'} {what}"
+    readings = () if y_flip is None else (Reading("y_flip", y_flip, shown),)
+    return Finding("non_rigid_rotation", summary, shown, tuple(int(k) for k in indices), evidence, readings)
