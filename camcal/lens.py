@@ -47,6 +47,7 @@ import numpy as np
 from ._checks import check_finite, check_shape
 from .errors import CamcalError
 from .formats._record import DISTORTION_MODELS, Camera
+from .reference import ScalarCamera, scalar_camera
 
 __all__ = ["LENS_MODELS", "Lens", "lens_from_camera", "pixels_from_points", "rays_from_pixels"]
 
@@ -59,9 +60,11 @@ _NEWTON_STEPS = 30
 _CONVERGED = 1e-12  # Newton step small enough that the next one is below float64 rounding
 
 
-@dataclass(frozen=True, eq=False)
-class Lens:
-    """One camera's lens, ready to project and invert (built by :func:`lens_from_camera`).
+@dataclass(frozen=True, eq=False, kw_only=True)
+class Lens(ScalarCamera):
+    """One camera's lens, ready to project and invert (built by :func:`lens_from_camera`):
+    its intrinsics (the fields of :class:`~camcal.reference.ScalarCamera`, OpenCV pixel
+    convention) and its distortion.
 
     ``model`` is one of :data:`LENS_MODELS` or ``"pinhole"`` (no distortion);
     ``coefficients`` maps every coefficient name of the model (absent ones 0);
@@ -71,17 +74,13 @@ class Lens:
     """
 
     model: str
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    skew: float
-    width: int
-    height: int
     coefficients: dict[str, float]
     limit: float
     image_limit: float
     tilt: np.ndarray  # (3, 3) OpenCV's tilt homography; identity without tau_x, tau_y
+
+    __eq__ = object.__eq__  # lenses compare by identity (not by the intrinsics alone)
+    __hash__ = object.__hash__
 
     @property
     def is_fisheye(self) -> bool:
@@ -259,11 +258,7 @@ def lens_from_camera(camera: Camera) -> Lens:
     """
     if not isinstance(camera, Camera):
         raise CamcalError(f"camera must be a camcal.Camera; got {type(camera).__name__}")
-    K = camera.intrinsics
-    values = {}
-    for name in ("fx", "fy", "cx", "cy", "skew"):
-        values[name] = float(np.asarray(getattr(K, name)))
-    width, height = int(K.width), int(K.height)
+    intrinsics = scalar_camera(camera.intrinsics, purpose="a lens")
     model = "pinhole" if camera.distortion is None else camera.distortion.model
     if model not in (*LENS_MODELS, "pinhole"):
         raise CamcalError(
@@ -276,26 +271,13 @@ def lens_from_camera(camera: Camera) -> Lens:
         coefficients = dict.fromkeys(DISTORTION_MODELS["tilted"], 0.0)
         if camera.distortion is not None:
             coefficients.update(camera.distortion.named())
-        if camera.is_distorted and values["skew"] != 0:
+        if camera.is_distorted and intrinsics.skew != 0:
             raise CamcalError(
                 f"skew must be 0 for a camera with {model} distortion: OpenCV's standard distortion "
-                f"model has no skew (cv2.projectPoints ignores K[0, 1]); got skew = {values['skew']!r}"
+                f"model has no skew (cv2.projectPoints ignores K[0, 1]); got skew = {intrinsics.skew!r}"
             )
     tilt = _tilt_matrix(coefficients.get("tau_x", 0.0), coefficients.get("tau_y", 0.0))
-    lens = Lens(
-        model,
-        values["fx"],
-        values["fy"],
-        values["cx"],
-        values["cy"],
-        values["skew"],
-        width,
-        height,
-        coefficients,
-        0.0,
-        0.0,
-        tilt,
-    )
+    lens = Lens(**vars(intrinsics), model=model, coefficients=coefficients, limit=0.0, image_limit=0.0, tilt=tilt)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         limit, image_limit = _limits(lens)
     if not limit > 0:
