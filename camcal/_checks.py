@@ -272,21 +272,23 @@ def check_rotation(xp: Any, R: Any, name: str = "R") -> None:
     for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
         entry = xp.abs(e[i][0] * e[j][0] + e[i][1] * e[j][1] + e[i][2] * e[j][2] - (1.0 if i == j else 0.0))
         error = xp.maximum(error, entry)
-    bad = ~(error <= tolerance)
-    if bool(xp.any(bad)):
-        raise CamcalError(
-            f"{indexed(name, first_index(xp, bad))} is not a rotation: max |RRᵀ - I| = "
-            f"{float(error[_local_index(xp, bad)]):.3g} exceeds the tolerance {tolerance:g}"
-        )
+    _refuse_rotation(
+        xp, name, ~(error <= tolerance), error, lambda e: f"max |RRᵀ - I| = {e:.3g} exceeds the tolerance {tolerance:g}"
+    )
     # det R = r0 · (r1 × r2) for the rows r0, r1, r2
     (a, b, c), (d, f, g), (p, q, r) = e
     det = a * (f * r - g * q) - b * (d * r - g * p) + c * (d * q - f * p)
-    bad = det <= 0
+    _refuse_rotation(
+        xp, name, det <= 0, det, lambda d: f"its determinant is {d:.3g} (a reflection); a rotation has determinant +1"
+    )
+
+
+def _refuse_rotation(xp: Any, name: str, bad: Any, values: Any, why: Callable[[float], str]) -> None:
+    """Raise "``name``[i] is not a rotation: ``why(values[i])``" for the first batch element i
+    that is ``bad``, if any."""
     if bool(xp.any(bad)):
-        raise CamcalError(
-            f"{indexed(name, first_index(xp, bad))} is not a rotation: its determinant is "
-            f"{float(det[_local_index(xp, bad)]):.3g} (a reflection); a rotation has determinant +1"
-        )
+        value = float(values[_local_index(xp, bad)])
+        raise CamcalError(f"{indexed(name, first_index(xp, bad))} is not a rotation: {why(value)}")
 
 
 def check_instance(value: object, kind: type, name: str) -> None:
