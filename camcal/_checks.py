@@ -176,6 +176,23 @@ def check_flag(value: object, name: str) -> bool:
     raise CamcalError(f"{name} must be True or False; got {value!r}")
 
 
+def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) -> tuple[int, int]:
+    """``value`` as an image size ``(width, height)``: two whole numbers of pixels (Python or
+    numpy integers, never a bool) in [1, ``largest``], else a :class:`CamcalError`.
+
+    >>> check_image_size((640, np.int64(480)))
+    (640, 480)
+    """
+    try:
+        width, height = value
+    except (TypeError, ValueError):
+        raise CamcalError(f"{name} must be (width, height); got {value!r}") from None
+    for side, number in (("width", width), ("height", height)):
+        if isinstance(number, bool) or not isinstance(number, int | np.integer) or not 1 <= number <= largest:
+            raise CamcalError(f"{name} {side} must be a whole number of pixels in [1, {largest}]; got {number!r}")
+    return int(width), int(height)
+
+
 def check_number_dtype(dtype: Any, name: str, value: object) -> None:
     """``dtype`` (of ``value`` converted to an array) is an integer or floating dtype: a
     boolean is never a number, nor is a string, complex number or object.

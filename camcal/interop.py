@@ -66,12 +66,4 @@ def from_kornia(camera: Any) -> Intrinsics:
     k: Any = getattr(camera, "intrinsics", None)
     check_rank(k, 2, "camera.intrinsics", "(B, 4, 4)")
     check_shape(k, (4, 4), "camera.intrinsics")
-    return Intrinsics(
-        fx=k[..., 0, 0],
-        fy=k[..., 1, 1],
-        cx=k[..., 0, 2],
-        cy=k[..., 1, 2],
-        width=camera.width,
-        height=camera.height,
-        skew=k[..., 0, 1],
-    )
+    return Intrinsics.from_matrix(k[..., :3, :3], camera.width, camera.height)

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ._checks import check_image_size
 from .errors import CamcalError
 from .formats._record import Camera
 from .intrinsics import Intrinsics
@@ -31,14 +32,7 @@ INVALID_MAP_VALUE = -1.0e4
 def _size(size: Any, camera: Camera) -> tuple[int, int]:
     if size is None:
         return int(camera.intrinsics.width), int(camera.intrinsics.height)
-    try:
-        width, height = size
-    except (TypeError, ValueError):
-        raise CamcalError(f"size must be (width, height); got {size!r}") from None
-    for name, value in (("width", width), ("height", height)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 1 <= value <= 65536:
-            raise CamcalError(f"size {name} must be a whole number of pixels in [1, 65536]; got {value!r}")
-    return int(width), int(height)
+    return check_image_size(size, "size")
 
 
 def undistort_camera(camera: Camera, *, alpha: float = 0.0, size: tuple[int, int] | None = None) -> Camera:
