@@ -18,6 +18,7 @@ namespaces (numpy or array-api-compat's torch).
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -191,6 +192,22 @@ def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) ->
         if isinstance(number, bool) or not isinstance(number, int | np.integer) or not 1 <= number <= largest:
             raise CamcalError(f"{name} {side} must be a whole number of pixels in [1, {largest}]; got {number!r}")
     return int(width), int(height)
+
+
+def check_tolerance(value: Any, name: str) -> float:
+    """``value`` as a float if it is a finite real number >= 0 (Python or numpy; a bool is
+    not a number), else a :class:`CamcalError`.
+
+    >>> check_tolerance(np.float32(0.5), "tolerance_px")
+    0.5
+    """
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float | np.floating | np.integer)
+        or not (math.isfinite(value) and value >= 0)
+    ):
+        raise CamcalError(f"{name} must be a finite number >= 0; got {name} = {value!r}")
+    return float(value)
 
 
 def check_number_dtype(dtype: Any, name: str, value: object) -> None:

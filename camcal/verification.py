@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_near_far
+from ._checks import check_near_far, check_tolerance
 from .conventions import ClipSpace, clip_space
 from .depth import ndc_depth_from_distance
 from .errors import CamcalError
@@ -194,13 +194,8 @@ def verify(
             f"verify needs (far - near)/far >= {MIN_DEPTH_SPAN:g}: for nearer planes NDC depth is ill-conditioned "
             f"in float64 (far/(far - near) = {far / (far - near):.3g}); got near = {near!r}, far = {far!r}"
         )
-    for name, value in (("tolerance_px", tolerance_px), ("tolerance_ndc_depth", tolerance_ndc_depth)):
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, (int, float, np.floating, np.integer))
-            or not (math.isfinite(value) and value >= 0)
-        ):
-            raise CamcalError(f"{name} must be a finite number >= 0; got {name} = {value!r}")
+    tolerance_px = check_tolerance(tolerance_px, "tolerance_px")
+    tolerance_ndc_depth = check_tolerance(tolerance_ndc_depth, "tolerance_ndc_depth")
     points, seed = _count(points, "points", 0, MAX_POINTS), _count(seed, "seed", 0, None)
     pts, truth = synthetic_points(K, near, far, points, seed, pixel_convention)
     errors: dict[str, float] = {}
@@ -238,7 +233,7 @@ def verify(
         pixel_errors=errors,
         max_ndc_depth_error=depth_error,
         inside_clip_volume=inside,
-        tolerance_px=float(tolerance_px),
-        tolerance_ndc_depth=float(tolerance_ndc_depth),
+        tolerance_px=tolerance_px,
+        tolerance_ndc_depth=tolerance_ndc_depth,
         skipped=skipped,
     )

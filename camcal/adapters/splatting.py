@@ -95,24 +95,24 @@ def graphdeco(
     P_vulkan = np.asarray(
         projection_from_intrinsics(K, near, far, pixel_convention="opencv", api=clip_space("vulkan")), dtype=np.float64
     )
-    P = P_vulkan @ _EYE_FROM_OPENCV
-    V = _world_to_camera(R, t)
+    near, far = float(near), float(far)  # valid: projection_from_intrinsics checked them
+    projection = (P_vulkan @ _EYE_FROM_OPENCV).T  # graphdeco's row-vector layouts: transposed
+    world_view = _world_to_camera(R, t).T
     fovx = 2 * math.atan(width / (2 * float(K.fx)))
     fovy = 2 * math.atan(height / (2 * float(K.fy)))
     centred = np.zeros((4, 4))
     centred[0, 0], centred[1, 1] = 1 / math.tan(fovx / 2), 1 / math.tan(fovy / 2)
     centred[3, 2], centred[2, 2], centred[2, 3] = 1.0, far / (far - near), -far * near / (far - near)
-    world_view = V.T
     return GraphdecoCamera(
         FoVx=fovx,
         FoVy=fovy,
         width=width,
         height=height,
-        znear=float(near),
-        zfar=float(far),
+        znear=near,
+        zfar=far,
         world_view_transform=world_view,
-        projection_matrix=P.T,
-        full_proj_transform=world_view @ P.T,
+        projection_matrix=projection,
+        full_proj_transform=world_view @ projection,
         camera_center=np.linalg.inv(world_view)[3, :3],
         centred_projection_matrix=centred.T,
     )

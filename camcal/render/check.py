@@ -108,7 +108,7 @@ def _worst(values: np.ndarray, covered: np.ndarray) -> float:
     return float(picked.max()) if picked.size else math.inf
 
 
-def _failures(measured: dict[str, float], covered: np.ndarray, tolerance: float, quantum: float) -> list[str]:
+def _failures(measured: dict[str, float], covered: np.ndarray, tolerance: float, quantum: float) -> tuple[str, ...]:
     failures = []
     if not covered.all():
         failures.append(
@@ -129,7 +129,7 @@ def _failures(measured: dict[str, float], covered: np.ndarray, tolerance: float,
             f"{measured['max_distance_relative_error']:.3g} (relative), "
             f"{measured['distance_error_ratio']:.3g} x what the depth allowance implies"
         )
-    return failures
+    return tuple(failures)
 
 
 def check_renderer(
@@ -226,7 +226,7 @@ def check_renderer(
         tolerance_px=tolerance,
         tolerance_depth_ulps=DEPTH_ULPS,
         depth_quantum=quantum,
-        failures=tuple(failures),
+        failures=failures,
         matrix=matrix,
         pixel_error=pixel_error,
     )
