@@ -196,36 +196,92 @@ class DistortedRenderCheck:
     """
 
     ok: bool
+    failures: tuple[str, ...]  # why not ok (empty when ok)
     backend: str
     renderer: str
-    model: str
     path: str
-    width: int
-    height: int
-    render_width: int
-    render_height: int
-    faces: int
-    oversample: float
-    valid_fraction: float
     max_residual: float
     mean_residual: float
     max_depth_error: float
     max_depth_error_at_creases: float
     bound_px: float
     control_max_residual: float | None
-    failures: tuple[str, ...]
     residual: np.ndarray = field(repr=False)
     points: np.ndarray = field(repr=False)
     depth_error: np.ndarray = field(repr=False)
     control_residual: np.ndarray | None = field(repr=False)
     render: DistortedRender = field(repr=False)
 
+    # what the check drew, read from ``render``
+    @property
+    def model(self) -> str:
+        """The camera's lens model (:attr:`camcal.lens.Lens.model`)."""
+        return lens_from_camera(self.render.camera).model
+
+    @property
+    def width(self) -> int:
+        """The distorted image's width."""
+        return int(self.render.camera.intrinsics.width)
+
+    @property
+    def height(self) -> int:
+        """The distorted image's height."""
+        return int(self.render.camera.intrinsics.height)
+
+    @property
+    def render_width(self) -> int:
+        """Each face's render width."""
+        return self.render.render_size[0]
+
+    @property
+    def render_height(self) -> int:
+        """Each face's render height."""
+        return self.render.render_size[1]
+
+    @property
+    def faces(self) -> int:
+        """How many faces were drawn: 1 for a pinhole render."""
+        return len(self.render.faces)
+
+    @property
+    def oversample(self) -> float:
+        """:attr:`camcal.DistortedRender.oversample`."""
+        return self.render.oversample
+
+    @property
+    def valid_fraction(self) -> float:
+        """The share of the image's pixels that the lens images a ray onto."""
+        return float(self.render.valid.mean())
+
     def as_dict(self) -> dict[str, Any]:
-        """Every scalar field, JSON-ready."""
-        skip = {"residual", "points", "depth_error", "control_residual", "render"}
-        out = {name: getattr(self, name) for name in self.__dataclass_fields__ if name not in skip}
+        """Every scalar figure (:data:`_SUMMARY`), JSON-ready."""
+        out = {name: getattr(self, name) for name in _SUMMARY}
         out["failures"] = list(self.failures)
         return out
+
+
+_SUMMARY = (
+    "ok",
+    "backend",
+    "renderer",
+    "model",
+    "path",
+    "width",
+    "height",
+    "render_width",
+    "render_height",
+    "faces",
+    "oversample",
+    "valid_fraction",
+    "max_residual",
+    "mean_residual",
+    "max_depth_error",
+    "max_depth_error_at_creases",
+    "bound_px",
+    "control_max_residual",
+    "failures",
+)
+"""The scalar figures of a :class:`DistortedRenderCheck`, in the order its dict lists them."""
 
 
 def _residual(camera: Camera, points: np.ndarray, drawn: np.ndarray) -> np.ndarray:
@@ -236,6 +292,25 @@ def _residual(camera: Camera, points: np.ndarray, drawn: np.ndarray) -> np.ndarr
         pixels = lens_pixels(camera, points[drawn])
         residual[drawn] = np.hypot(pixels[:, 0] - columns[drawn], pixels[:, 1] - rows[drawn])
     return residual
+
+
+def _failures(
+    valid: np.ndarray, drawn: np.ndarray, max_residual: float, bound: float, max_depth_error: float
+) -> tuple[str, ...]:
+    """Why a distorted-render check fails (none: it passes)."""
+    failures = []
+    if not valid.any():
+        failures.append("no pixel of the image is valid")
+    if (valid & ~drawn).any():
+        failures.append(
+            f"{int((valid & ~drawn).sum())} valid pixels got nothing from the render "
+            "(the render camera does not hold their rays)"
+        )
+    if not max_residual <= bound:
+        failures.append(f"max residual {max_residual:.3g} px > bound {bound:g} px")
+    if not max_depth_error <= DEPTH_BOUND:
+        failures.append(f"max relative metric-depth error {max_depth_error:.3g} > {DEPTH_BOUND:g}")
+    return tuple(failures)
 
 
 def check_distorted_render(
@@ -360,39 +435,19 @@ def check_distorted_render(
     measured_depth = float(np.nanmax(depth_error[planar])) if planar.any() else math.inf
     creases = drawn & ~planar
     at_creases = float(np.nanmax(depth_error[creases])) if creases.any() else 0.0
-    failures = []
-    if not result.valid.any():
-        failures.append("no pixel of the image is valid")
-    if (result.valid & ~drawn).any():
-        failures.append(
-            f"{int((result.valid & ~drawn).sum())} valid pixels got nothing from the render "
-            "(the render camera does not hold their rays)"
-        )
-    if not measured_max <= bound:
-        failures.append(f"max residual {measured_max:.3g} px > bound {bound:g} px")
-    if not measured_depth <= DEPTH_BOUND:
-        failures.append(f"max relative metric-depth error {measured_depth:.3g} > {DEPTH_BOUND:g}")
-    lens = lens_from_camera(camera)
+    failures = _failures(result.valid, drawn, measured_max, bound, measured_depth)
     return DistortedRenderCheck(
         ok=not failures,
+        failures=failures,
         backend=backend,
         renderer=renderer,
-        model=lens.model,
         path=path,
-        width=lens.width,
-        height=lens.height,
-        render_width=width,
-        render_height=height,
-        faces=len(result.faces),
-        oversample=result.oversample,
-        valid_fraction=float(result.valid.mean()),
         max_residual=measured_max,
         mean_residual=float(picked.mean()) if picked.size else math.inf,
         max_depth_error=measured_depth,
         max_depth_error_at_creases=at_creases,
         bound_px=bound,
         control_max_residual=None if control_residual is None else float(np.nanmax(control_residual)),
-        failures=tuple(failures),
         residual=residual,
         points=warped,
         depth_error=depth_error,
