@@ -157,10 +157,13 @@ def _html(cameras: Sequence[Camera], g: dict[str, np.ndarray], points: Any, titl
     n = len(labels)
     traces = []
 
+    def scatter(xyz: np.ndarray, mode: str, **style: Any) -> Any:
+        return go.Scatter3d(x=xyz[:, 0], y=xyz[:, 1], z=xyz[:, 2], mode=mode, **style)
+
     def lines(xyz: np.ndarray, **style: Any) -> Any:
         values = xyz.astype(object)
         values[np.isnan(xyz)] = None  # plotly breaks a line at None
-        return go.Scatter3d(x=values[:, 0], y=values[:, 1], z=values[:, 2], mode="lines", **style)
+        return scatter(values, "lines", **style)
 
     if n <= MAX_FRUSTUM_TRACES:
         for k in range(n):
@@ -201,13 +204,10 @@ def _html(cameras: Sequence[Camera], g: dict[str, np.ndarray], points: Any, titl
         traces.append(
             lines(xyz, name=f"camera {name}", line={"color": colour, "width": 4}, hoverinfo="skip", meta="camcal-axis")
         )
-    C = g["centres"]
     traces.append(
-        go.Scatter3d(
-            x=C[:, 0],
-            y=C[:, 1],
-            z=C[:, 2],
-            mode="markers",
+        scatter(
+            g["centres"],
+            "markers",
             name="camera centres",
             marker={"size": 3, "color": "#222222"},
             text=labels,
@@ -219,11 +219,9 @@ def _html(cameras: Sequence[Camera], g: dict[str, np.ndarray], points: Any, titl
         xyz, rgb = points
         colours: list[str] | str = [f"rgb({r},{gr},{b})" for r, gr, b in rgb.tolist()] if rgb is not None else "#7f7f7f"
         traces.append(
-            go.Scatter3d(
-                x=xyz[:, 0],
-                y=xyz[:, 1],
-                z=xyz[:, 2],
-                mode="markers",
+            scatter(
+                xyz,
+                "markers",
                 name=f"{len(xyz)} sparse points",
                 marker={"size": 1.5, "color": colours},
                 hoverinfo="skip",
