@@ -11,7 +11,7 @@ from ..errors import CamcalError
 from ..formats import Camera, warn_distortion_ignored
 from ..intrinsics import Intrinsics
 
-__all__ = ["single_camera"]
+__all__ = ["single_camera", "world_to_camera"]
 
 
 def single_camera(
@@ -44,3 +44,12 @@ def single_camera(
         raise CamcalError(f"translation must be finite; got {t.tolist()}")
     check_rotation(np, np.asarray(R, dtype=np.float64), "rotation")
     return K, R, t
+
+
+def world_to_camera(R: np.ndarray | None, t: np.ndarray | None) -> np.ndarray:
+    """(4, 4) float64 world → camera matrix [[R, t], [0, 0, 0, 1]] (OpenCV axes) of the pose
+    :func:`single_camera` returns; the identity without one (the world is the camera frame)."""
+    V = np.eye(4)
+    if R is not None and t is not None:
+        V[:3, :3], V[:3, 3] = R, t
+    return V

@@ -24,7 +24,7 @@ import numpy as np
 from ..formats import Camera
 from ..intrinsics import Intrinsics
 from ..projection import frustum_from_intrinsics
-from ._camera import single_camera
+from ._camera import single_camera, world_to_camera
 
 __all__ = ["Open3DCamera", "open3d"]
 
@@ -80,13 +80,11 @@ def open3d(
     ([320.0, 240.0], (-0.064, 0.064))
     """
     K, R, t = single_camera(camera, rotation, translation, "an Open3D camera")
-    R = np.eye(3) if R is None else R
-    t = np.zeros(3) if t is None else t
+    extrinsic = world_to_camera(R, t)
+    R, t = extrinsic[:3, :3], extrinsic[:3, 3]
     intrinsic = np.asarray(K.matrix(), dtype=np.float64).copy()
     intrinsic[0, 2] += 0.5
     intrinsic[1, 2] += 0.5
-    extrinsic = np.eye(4)
-    extrinsic[:3, :3], extrinsic[:3, 3] = R, t
     frustum = None
     if K.skew == 0:
         f = frustum_from_intrinsics(K, near, far, pixel_convention="opencv")

@@ -34,18 +34,11 @@ from ..formats import Camera
 from ..intrinsics import Intrinsics
 from ..projection import projection_from_intrinsics
 from ..regions import crop_intrinsics
-from ._camera import single_camera
+from ._camera import single_camera, world_to_camera
 
 __all__ = ["CentringCrop", "GraphdecoCamera", "GsplatCamera", "centring_crop", "graphdeco", "gsplat"]
 
 _EYE_FROM_OPENCV = np.diag([1.0, -1.0, -1.0, 1.0])
-
-
-def _world_to_camera(R: np.ndarray | None, t: np.ndarray | None) -> np.ndarray:
-    V = np.eye(4)
-    if R is not None and t is not None:
-        V[:3, :3], V[:3, 3] = R, t
-    return V
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,7 +90,7 @@ def graphdeco(
     )
     near, far = float(near), float(far)  # valid: projection_from_intrinsics checked them
     projection = (P_vulkan @ _EYE_FROM_OPENCV).T  # graphdeco's row-vector layouts: transposed
-    world_view = _world_to_camera(R, t).T
+    world_view = world_to_camera(R, t).T
     fovx = 2 * math.atan(width / (2 * float(K.fx)))
     fovy = 2 * math.atan(height / (2 * float(K.fy)))
     centred = np.zeros((4, 4))
@@ -149,7 +142,7 @@ def gsplat(
     Ks = np.asarray(K.matrix(), dtype=np.float64).copy()
     Ks[0, 2] += 0.5
     Ks[1, 2] += 0.5
-    return GsplatCamera(_world_to_camera(R, t), Ks, int(K.width), int(K.height), float(near), float(far))
+    return GsplatCamera(world_to_camera(R, t), Ks, int(K.width), int(K.height), float(near), float(far))
 
 
 @dataclass(frozen=True)
