@@ -182,16 +182,9 @@ class DistortedRender:
         :data:`DEPTH_EDGE`, see :meth:`_edges`), the pixel takes its nearest neighbour, so
         depth, ids and normals are never blended across an edge. ``"nearest"``: the
         nearest render pixel. Invalid pixels get ``fill`` (0 for integer images with
-        ``"nearest"``); ``"linear"`` returns float64 (float32 for float32 images).
-
-        >>> from camcal import Intrinsics
-        >>> from camcal.formats import Distortion
-        >>> camera = Camera(Intrinsics(80.0, 80.0, 39.5, 29.5, 80, 60), Distortion("plumb_bob", (-0.2, 0, 0, 0, 0)))
-        >>> r = distorted_render(camera, 0.1, 10.0)
-        >>> w, h = r.render_size
-        >>> columns = np.tile(np.arange(w, dtype=np.float64), (h, 1))   # each render pixel holds its column
-        >>> bool(np.allclose(r.warp(columns)[r.valid], r.map_x[r.valid], atol=1e-4))
-        True
+        ``"nearest"``); ``"linear"`` returns float64 (float32 for float32 images). The
+        example of :func:`distorted_render` warps a render of each pixel's column into
+        ``map_x``.
         """
         if interpolation not in ("linear", "nearest"):
             raise CamcalError(f"interpolation must be 'linear' or 'nearest'; got {interpolation!r}")
@@ -399,6 +392,10 @@ def distorted_render(
     >>> r = distorted_render(camera, 0.1, 100.0)
     >>> r.is_cubemap, r.render_size, bool(r.valid.all())
     (False, (806, 606), True)
+    >>> w, h = r.render_size
+    >>> columns = np.tile(np.arange(w, dtype=np.float64), (h, 1))   # each render pixel holds its column
+    >>> bool(np.allclose(r.warp(columns)[r.valid], r.map_x[r.valid], atol=1e-4))
+    True
     """
     lens = lens_from_camera(camera)
     near, far = _as_float(near, "near"), _as_float(far, "far")
