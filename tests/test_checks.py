@@ -84,3 +84,36 @@ def test_first_index_inside_a_block_is_the_whole_batch_index():
 def test_wrong_types_are_camcal_errors(call):
     with pytest.raises(camcal.CamcalError):
         call()
+
+
+@pytest.mark.parametrize("size", [(640, 480), [1, 65536], (np.int64(8), np.uint16(6)), np.array([3, 2])])
+def test_image_sizes_are_two_whole_numbers_of_pixels(size):
+    assert _checks.check_image_size(size) == (int(size[0]), int(size[1]))
+
+
+@pytest.mark.parametrize(
+    ("size", "message"),
+    [
+        (640, r"size must be \(width, height\); got 640"),
+        ((640, 480, 3), r"size must be \(width, height\)"),
+        ((True, 480), r"size width must be a whole number of pixels in \[1, 65536\]; got True"),
+        ((640.0, 480), "size width must be a whole number"),
+        ((640, 0), "size height must be a whole number"),
+        ((65537, 480), "size width must be a whole number"),
+    ],
+)
+def test_image_size_refusals_name_the_side(size, message):
+    with pytest.raises(camcal.CamcalError, match=message):
+        _checks.check_image_size(size)
+
+
+@pytest.mark.parametrize("value", [0, 0.5, np.float32(1e-6), np.int8(3), 1e300])
+def test_tolerances_come_back_as_floats(value):
+    checked = _checks.check_tolerance(value, "tolerance_px")
+    assert type(checked) is float and checked == float(value)
+
+
+@pytest.mark.parametrize("value", [-1e-9, float("nan"), float("inf"), True, np.bool_(False), "1", None, 1j])
+def test_tolerances_are_finite_numbers_not_below_zero(value):
+    with pytest.raises(camcal.CamcalError, match="tolerance_px must be a finite number >= 0"):
+        _checks.check_tolerance(value, "tolerance_px")

@@ -185,3 +185,18 @@ def test_refusals_name_the_problem():
         lens_from_camera(Camera(K, Distortion("fov", (0.9,))))
     with pytest.raises(CamcalError, match=r"shape \(\*, 2\)"):
         rays_from_pixels(Camera(K), [1.0, 2.0, 3.0])
+
+
+def test_a_lens_holds_the_reference_cameras_intrinsics_and_compares_by_identity() -> None:
+    from camcal.reference import ScalarCamera, scalar_camera
+
+    K = Intrinsics(500.0, 510.0, 319.5, 239.5, 640, 480)
+    distortion = Distortion("plumb_bob", (-0.2, 0.0, 0.0, 0.0, 0.0))
+    lens = lens_from_camera(Camera(K, distortion))
+    assert isinstance(lens, ScalarCamera)
+    assert ScalarCamera(lens.fx, lens.fy, lens.cx, lens.cy, lens.skew, lens.width, lens.height) == scalar_camera(K)
+    assert lens.pixel_convention == "opencv"
+    u, v = lens.pixel_grid()
+    assert u.shape == (480, 640) and u[0, 0] == 0.0 and v[-1, 0] == 479.0
+    other = lens_from_camera(Camera(K, Distortion("plumb_bob", (0.1, 0.0, 0.0, 0.0, 0.0))))
+    assert lens == lens and lens != other and len({lens, other}) == 2

@@ -80,6 +80,15 @@ def test_wide_fisheye_through_the_cubemap_within_0_05_px(backend: str) -> None:
     check = check_distorted_render(WIDE_FISHEYE, 0.5, 50.0, backend=backend)
     assert check.path.startswith("cubemap")
     assert check.faces == 5
+    # what was drawn is read from the render the check holds; the JSON lists it in this order
+    doc = check.as_dict()
+    assert list(doc) == ["ok", "backend", "renderer", "model", "path", "width", "height", "render_width",
+                         "render_height", "faces", "oversample", "valid_fraction", "max_residual", "mean_residual",
+                         "max_depth_error", "max_depth_error_at_creases", "bound_px", "control_max_residual",
+                         "failures"]
+    assert (doc["model"], doc["width"], doc["height"]) == ("equidistant", 408, 408)
+    assert (doc["render_width"], doc["render_height"]) == check.render.render_size
+    assert doc["valid_fraction"] == float(check.render.valid.mean()) and isinstance(doc["failures"], list)
     assert check.ok, check.failures
     assert check.max_residual <= CUBEMAP_BOUND_PX
     behind = check.render.rays[..., 2] < 0  # rays past 90°, checked with the model's formula

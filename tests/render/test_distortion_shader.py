@@ -93,6 +93,42 @@ def test_glsl_also_passes_the_reference_compiler(tmp_path) -> None:
     assert done.returncode == 0, done.stdout
 
 
+VARIANTS = [(output, interpolation, origin) for output in ("image", "coordinates")
+            for interpolation in ("linear", "nearest") for origin in ("bottom", "top")]
+PINHOLE = Camera(Intrinsics(80.0, 80.0, 39.5, 29.5, 80, 60))
+
+
+def variants(language: str):
+    for result in (distorted_render(PINHOLE, 0.5, 50.0), *(render_of(model) for model in sorted(CAMERAS))):
+        for output, interpolation, origin in VARIANTS:
+            yield distortion_shader(result, language, output=output, interpolation=interpolation,
+                                    texture_origin=origin)
+
+
+@pytest.mark.parametrize("language", ["glsl", "hlsl"])
+def test_every_variant_compiles_with_the_reference_compiler(language: str, tmp_path) -> None:
+    """The shader is written once and translated; each language's every variant must compile."""
+    tool = shutil.which("glslangValidator")
+    if tool is None:
+        pytest.skip("glslangValidator is not installed")
+    path = tmp_path / ("lens.frag" if language == "glsl" else "lens.frag.hlsl")
+    flags = [] if language == "glsl" else ["-D", "-V", "-S", "frag", "-e", "main", "-o", str(tmp_path / "out.spv")]
+    for source in variants(language):
+        assert " fn " not in source and "let " not in source and ": f32" not in source  # translated
+        path.write_text(source)
+        done = subprocess.run([tool, *flags, str(path)], capture_output=True, text=True, check=False)
+        assert done.returncode == 0, done.stdout + source
+
+
+def test_every_wgsl_variant_is_valid_wgsl() -> None:
+    require("webgpu", "wgsl")
+    import wgpu
+
+    device = wgpu.gpu.request_adapter_sync().request_device_sync()
+    for source in variants("wgsl"):
+        device.create_shader_module(code=source)  # naga validates it, raising on an error
+
+
 def test_shader_refuses_a_cubemap_and_a_wrong_language() -> None:
     wide = Camera(Intrinsics(123.875, 123.875, 203.5, 203.5, 408, 408),
                   Distortion("equidistant", (0.024943, 0.004998, -0.017542, 0.004552)))
