@@ -110,7 +110,8 @@ def test_image_size_refusals_name_the_side(size, message):
 @pytest.mark.parametrize("value", [0, 0.5, np.float32(1e-6), np.int8(3), 1e300])
 def test_tolerances_come_back_as_floats(value):
     checked = _checks.check_tolerance(value, "tolerance_px")
-    assert type(checked) is float and checked == float(value)
+    assert type(checked) is float
+    assert checked == float(value)
 
 
 @pytest.mark.parametrize("value", [-1e-9, float("nan"), float("inf"), True, np.bool_(False), "1", None, 1j])

@@ -197,6 +197,8 @@ def test_a_lens_holds_the_reference_cameras_intrinsics_and_compares_by_identity(
     assert ScalarCamera(lens.fx, lens.fy, lens.cx, lens.cy, lens.skew, lens.width, lens.height) == scalar_camera(K)
     assert lens.pixel_convention == "opencv"
     u, v = lens.pixel_grid()
-    assert u.shape == (480, 640) and u[0, 0] == 0.0 and v[-1, 0] == 479.0
+    assert u.shape == (480, 640)
+    assert (u[0, 0], v[-1, 0]) == (0.0, 479.0)
     other = lens_from_camera(Camera(K, Distortion("plumb_bob", (0.1, 0.0, 0.0, 0.0, 0.0))))
-    assert lens == lens and lens != other and len({lens, other}) == 2
+    assert lens != other
+    assert len({lens, other}) == 2

@@ -88,7 +88,8 @@ def test_wide_fisheye_through_the_cubemap_within_0_05_px(backend: str) -> None:
                          "failures"]
     assert (doc["model"], doc["width"], doc["height"]) == ("equidistant", 408, 408)
     assert (doc["render_width"], doc["render_height"]) == check.render.render_size
-    assert doc["valid_fraction"] == float(check.render.valid.mean()) and isinstance(doc["failures"], list)
+    assert doc["valid_fraction"] == float(check.render.valid.mean())
+    assert isinstance(doc["failures"], list)
     assert check.ok, check.failures
     assert check.max_residual <= CUBEMAP_BOUND_PX
     behind = check.render.rays[..., 2] < 0  # rays past 90°, checked with the model's formula

@@ -114,7 +114,7 @@ def test_every_variant_compiles_with_the_reference_compiler(language: str, tmp_p
     path = tmp_path / ("lens.frag" if language == "glsl" else "lens.frag.hlsl")
     flags = [] if language == "glsl" else ["-D", "-V", "-S", "frag", "-e", "main", "-o", str(tmp_path / "out.spv")]
     for source in variants(language):
-        assert " fn " not in source and "let " not in source and ": f32" not in source  # translated
+        assert not any(word in source for word in (" fn ", "let ", ": f32")), source  # translated
         path.write_text(source)
         done = subprocess.run([tool, *flags, str(path)], capture_output=True, text=True, check=False)
         assert done.returncode == 0, done.stdout + source
