@@ -18,6 +18,7 @@ namespaces (numpy or array-api-compat's torch).
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -176,6 +177,39 @@ def check_flag(value: object, name: str) -> bool:
     raise CamcalError(f"{name} must be True or False; got {value!r}")
 
 
+def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) -> tuple[int, int]:
+    """``value`` as an image size ``(width, height)``: two whole numbers of pixels (Python or
+    numpy integers, never a bool) in [1, ``largest``], else a :class:`CamcalError`.
+
+    >>> check_image_size((640, np.int64(480)))
+    (640, 480)
+    """
+    try:
+        width, height = value
+    except (TypeError, ValueError):
+        raise CamcalError(f"{name} must be (width, height); got {value!r}") from None
+    for side, number in (("width", width), ("height", height)):
+        if isinstance(number, bool) or not isinstance(number, int | np.integer) or not 1 <= number <= largest:
+            raise CamcalError(f"{name} {side} must be a whole number of pixels in [1, {largest}]; got {number!r}")
+    return int(width), int(height)
+
+
+def check_tolerance(value: Any, name: str) -> float:
+    """``value`` as a float if it is a finite real number >= 0 (Python or numpy; a bool is
+    not a number), else a :class:`CamcalError`.
+
+    >>> check_tolerance(np.float32(0.5), "tolerance_px")
+    0.5
+    """
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float | np.floating | np.integer)
+        or not (math.isfinite(value) and value >= 0)
+    ):
+        raise CamcalError(f"{name} must be a finite number >= 0; got {name} = {value!r}")
+    return float(value)
+
+
 def check_number_dtype(dtype: Any, name: str, value: object) -> None:
     """``dtype`` (of ``value`` converted to an array) is an integer or floating dtype: a
     boolean is never a number, nor is a string, complex number or object.
@@ -272,21 +306,23 @@ def check_rotation(xp: Any, R: Any, name: str = "R") -> None:
     for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
         entry = xp.abs(e[i][0] * e[j][0] + e[i][1] * e[j][1] + e[i][2] * e[j][2] - (1.0 if i == j else 0.0))
         error = xp.maximum(error, entry)
-    bad = ~(error <= tolerance)
-    if bool(xp.any(bad)):
-        raise CamcalError(
-            f"{indexed(name, first_index(xp, bad))} is not a rotation: max |RRᵀ - I| = "
-            f"{float(error[_local_index(xp, bad)]):.3g} exceeds the tolerance {tolerance:g}"
-        )
+    _refuse_rotation(
+        xp, name, ~(error <= tolerance), error, lambda e: f"max |RRᵀ - I| = {e:.3g} exceeds the tolerance {tolerance:g}"
+    )
     # det R = r0 · (r1 × r2) for the rows r0, r1, r2
     (a, b, c), (d, f, g), (p, q, r) = e
     det = a * (f * r - g * q) - b * (d * r - g * p) + c * (d * q - f * p)
-    bad = det <= 0
+    _refuse_rotation(
+        xp, name, det <= 0, det, lambda d: f"its determinant is {d:.3g} (a reflection); a rotation has determinant +1"
+    )
+
+
+def _refuse_rotation(xp: Any, name: str, bad: Any, values: Any, why: Callable[[float], str]) -> None:
+    """Raise "``name``[i] is not a rotation: ``why(values[i])``" for the first batch element i
+    that is ``bad``, if any."""
     if bool(xp.any(bad)):
-        raise CamcalError(
-            f"{indexed(name, first_index(xp, bad))} is not a rotation: its determinant is "
-            f"{float(det[_local_index(xp, bad)]):.3g} (a reflection); a rotation has determinant +1"
-        )
+        value = float(values[_local_index(xp, bad)])
+        raise CamcalError(f"{indexed(name, first_index(xp, bad))} is not a rotation: {why(value)}")
 
 
 def check_instance(value: object, kind: type, name: str) -> None:
