@@ -32,6 +32,7 @@ __all__ = [
     "check_choice",
     "check_finite",
     "check_flag",
+    "check_image_size",
     "check_instance",
     "check_intrinsics",
     "check_near_far",
@@ -42,6 +43,7 @@ __all__ = [
     "check_rule",
     "check_shape",
     "check_whole",
+    "excerpt",
     "first_failure",
     "first_index",
     "indexed",
@@ -55,6 +57,27 @@ enough to reject anything that is not meant to be a rotation."""
 
 # (start, batch shape, block length) of the block being evaluated by in_blocks, if any
 _BLOCK: list[tuple[int, tuple[int, ...], int]] = []
+
+
+def excerpt(value: object, limit: int = 60) -> str:
+    """``repr(value)``, shortened to about ``limit`` characters with its length noted.
+
+    Use it for every value a message quotes, so a 1 MB token gives a short message.
+
+    >>> excerpt("x" * 1000, 20)
+    "'xxxxxx…xxxxxx' (1000 characters)"
+    >>> excerpt(1.5), excerpt(10**5000)
+    ('1.5', 'an integer of 16610 bits')
+    """
+    try:
+        text = repr(value)
+    except ValueError:  # an int past Python's digit limit for str()
+        return f"an integer of {value.bit_length()} bits" if isinstance(value, int) else type(value).__name__
+    if len(text) <= limit:
+        return text
+    half = max(1, (limit - 6) // 2)
+    length = f" ({len(value)} characters)" if isinstance(value, str) else f" ({len(text)} characters as text)"
+    return f"{text[:half]}…{text[-half:]}{length}"
 
 
 @contextlib.contextmanager
@@ -187,10 +210,12 @@ def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) ->
     try:
         width, height = value
     except (TypeError, ValueError):
-        raise CamcalError(f"{name} must be (width, height); got {value!r}") from None
+        raise CamcalError(f"{name} must be (width, height); got {excerpt(value)}") from None
     for side, number in (("width", width), ("height", height)):
         if isinstance(number, bool) or not isinstance(number, int | np.integer) or not 1 <= number <= largest:
-            raise CamcalError(f"{name} {side} must be a whole number of pixels in [1, {largest}]; got {number!r}")
+            raise CamcalError(
+                f"{name} {side} must be a whole number of pixels in [1, {largest}]; got {excerpt(number)}"
+            )
     return int(width), int(height)
 
 

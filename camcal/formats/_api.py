@@ -8,7 +8,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from .._checks import check_choice
+from .._checks import check_choice, check_image_size
 from ..errors import CamcalError
 from . import (
     blender,
@@ -27,7 +27,7 @@ from . import (
     ros,
     ros_ini,
 )
-from ._io import Source, excerpt, read_text, sniffing, write_atomic
+from ._io import MAX_PIXELS, Source, excerpt, read_text, sniffing, write_atomic
 from ._record import Camera, camera_records
 
 __all__ = ["FORMATS", "WRITABLE_FORMATS", "detect_format", "dumps", "load", "load_all", "save"]
@@ -98,16 +98,7 @@ def _binary_module(path: Path, format: str | None) -> ModuleType | None:
 
 
 def _image_size(image_size: Any) -> tuple[int, int] | None:
-    if image_size is None:
-        return None
-    try:
-        width, height = image_size
-    except (TypeError, ValueError):
-        raise CamcalError(f"image_size must be (width, height); got {excerpt(image_size)}") from None
-    for value, name in ((width, "width"), (height, "height")):
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-            raise CamcalError(f"image_size {name} must be a positive int; got {excerpt(value)}")
-    return int(width), int(height)
+    return None if image_size is None else check_image_size(image_size, "image_size", largest=MAX_PIXELS)
 
 
 def load_all(

@@ -25,6 +25,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any, NoReturn, TypeVar
 
+from .._checks import excerpt
 from ..errors import CamcalError
 
 __all__ = [
@@ -56,24 +57,6 @@ _DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)
 # match backtracks at most once per character (linear time, unlike [0-9]+\.?[0-9]*).
 _INTEGER = re.compile(r"[+-]?[0-9]+")
 _EXACT_INTEGER = 2**53
-
-
-def excerpt(value: object, limit: int = 60) -> str:
-    """``repr(value)``, shortened to about ``limit`` characters with its length noted.
-
-    Use it for every value a message quotes, so a 1 MB token gives a short message.
-
-    >>> excerpt("x" * 1000, 20)
-    "'xxxxxx…xxxxxx' (1000 characters)"
-    >>> excerpt(1.5)
-    '1.5'
-    """
-    text = repr(value)
-    if len(text) <= limit:
-        return text
-    half = max(1, (limit - 6) // 2)
-    length = f" ({len(value)} characters)" if isinstance(value, str) else f" ({len(text)} characters as text)"
-    return f"{text[:half]}…{text[-half:]}{length}"
 
 
 def _syntax_problem(text: str) -> str:
