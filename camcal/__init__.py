@@ -4,17 +4,17 @@ Conventions are defined once, in docs/conventions.md; every function names the o
 
 The public API is listed once, in ``__all__`` below, and each name's module once, in the
 ``TYPE_CHECKING`` imports (which linters and type checkers read). At run time the imports
-are not executed: :func:`__getattr__` loads a module on first use of one of its names (PEP 562),
-so ``import camcal`` costs almost nothing beyond numpy, and the CLI starts fast. The
-name → module table is read from those import lines, once.
+are not executed: ``__getattr__`` loads a module on first use of one of its names (PEP 562,
+:mod:`camcal._lazy`, shared with :mod:`camcal.formats`), so ``import camcal`` costs almost
+nothing beyond numpy, and the CLI starts fast. The name → module table is read from those
+import lines, once.
 """
 
 from __future__ import annotations
 
-import importlib
-import re
-from pathlib import Path
 from typing import TYPE_CHECKING
+
+from ._lazy import lazy_names, locations_in
 
 __all__ = [
     "API_PRESETS",
@@ -148,32 +148,6 @@ if TYPE_CHECKING:
     from .viewport import image_from_framebuffer, ndc_from_pixel, pixel_from_ndc
 
 
-def _read_locations() -> dict[str, str]:
-    """name -> module, from the ``from .module import names`` lines (one line, or names in
-    parentheses over several) of the TYPE_CHECKING block."""
-    source = Path(__file__).read_text(encoding="utf-8")
-    block = source.split("if TYPE_CHECKING:\n", 1)[1].split("\n\n", 1)[0]
-    imports = re.findall(r"from \.([\w.]+) import (?:\(([^)]*)\)|([^(\n]*)$)", block, flags=re.MULTILINE)
-    return {
-        name.strip(): module
-        for module, wrapped, line in imports
-        for name in (wrapped or line).split(",")
-        if name.strip()
-    }
-
-
-_LOCATIONS = _read_locations()
-
-
-def __getattr__(name: str) -> object:
-    """Load the module that defines ``name`` (PEP 562) and keep the name here."""
-    module = _LOCATIONS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'camcal' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+_LOCATIONS = locations_in(__file__)
+__getattr__, __dir__ = lazy_names(__name__, _LOCATIONS, globals(), __all__)
+del lazy_names, locations_in

@@ -1,4 +1,5 @@
-"""`camcal --help` lists every subcommand without importing any subcommand module."""
+"""`camcal --help` lists every subcommand without importing any subcommand module or any
+camcal module beyond the error type (it stays no slower than a conversion)."""
 
 from __future__ import annotations
 
@@ -28,12 +29,14 @@ def test_help_line_is_the_modules_own(name: str) -> None:
 
 def test_top_level_help_imports_no_subcommand_module() -> None:
     code = ("import sys\nfrom cli.main import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "print(sorted(m for m in sys.modules if m.startswith('cli.') and m.endswith('_cmd')))")
+            "print(sorted(m for m in sys.modules if m.startswith('cli.') and m.endswith('_cmd')))\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'camcal'))")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT,
                           timeout=60, check=True)
-    *help_lines, imported = done.stdout.strip().splitlines()
+    *help_lines, imported, library = done.stdout.strip().splitlines()
     assert imported == "[]"
+    assert library == "['camcal', 'camcal._lazy', 'camcal.errors']"
     text = "\n".join(help_lines)
     for name, line in commands.HELP.items():
         assert name in text

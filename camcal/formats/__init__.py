@@ -17,23 +17,16 @@ returns the single camera (or the one named ``name=``), :func:`load_batch` every
 as one :class:`CameraBatch` of arrays. Every reading problem raises
 :class:`camcal.CamcalError` naming the file, key or line, and the problem.
 
-cv2 and PyYAML are imported only by the functions that need them.
+cv2 and PyYAML are imported only by the functions that need them, and each format's module
+on first use: the names below load lazily (PEP 562, :mod:`camcal._lazy`, as :mod:`camcal`'s),
+so ``import camcal.formats.camcal_json`` does not import every other format.
 """
 
-from ._api import FORMATS, WRITABLE_FORMATS, detect_format, dumps, load, load_all, save
-from ._batch import CameraBatch, load_batch
-from ._describe import describe
-from ._io import MAX_FILE_BYTES
-from ._pinhole import PrincipalPointIgnoredWarning
-from ._record import (
-    DISTORTION_MODELS,
-    Camera,
-    Distortion,
-    DistortionIgnoredWarning,
-    UnreadDataWarning,
-    warn_distortion_ignored,
-)
-from .blender import BlenderCamera, blender_from_intrinsics, intrinsics_from_blender
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_names, locations_in
 
 __all__ = [
     "DISTORTION_MODELS",
@@ -58,3 +51,24 @@ __all__ = [
     "save",
     "warn_distortion_ignored",
 ]
+
+if TYPE_CHECKING:
+    from ._api import FORMATS, WRITABLE_FORMATS, detect_format, dumps, load, load_all, save
+    from ._batch import CameraBatch, load_batch
+    from ._describe import describe
+    from ._io import MAX_FILE_BYTES
+    from ._pinhole import PrincipalPointIgnoredWarning
+    from ._record import (
+        DISTORTION_MODELS,
+        Camera,
+        Distortion,
+        DistortionIgnoredWarning,
+        UnreadDataWarning,
+        warn_distortion_ignored,
+    )
+    from .blender import BlenderCamera, blender_from_intrinsics, intrinsics_from_blender
+
+
+_LOCATIONS = locations_in(__file__)
+__getattr__, __dir__ = lazy_names(__name__, _LOCATIONS, globals(), __all__)
+del lazy_names, locations_in
