@@ -23,6 +23,7 @@ f = inf its limit A = h z_f, B = (z_n - z_f) n.
 from __future__ import annotations
 
 import math
+import struct
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -120,14 +121,20 @@ def perspective_matrix(xp: Any, terms: PerspectiveTerms, space: ClipSpace, out: 
     return assemble(xp, dict(zip(ENTRY_INDEX, entries, strict=True)), (4, 4), like=terms.m00, out=out)
 
 
-def matrix_from_entries(entries: tuple[float, ...]) -> Array:
-    """The float64 ``(4, 4)`` numpy matrix of :func:`perspective_entries`' Python floats, each
-    written as ``value + 0.0`` as :func:`camcal._backend.assemble` does."""
-    e00, e01, e02, e11, e12, e22, e23, e32 = entries
-    out = np.zeros((4, 4))
-    out[0, 0], out[0, 1], out[0, 2] = e00 + 0.0, e01 + 0.0, e02 + 0.0
-    out[1, 1], out[1, 2] = e11 + 0.0, e12 + 0.0
-    out[2, 2], out[2, 3], out[3, 2] = e22 + 0.0, e23 + 0.0, e32 + 0.0
+PACK_4X4 = struct.Struct("=16d").pack_into
+"""``PACK_4X4(out, 0, *values)``: 16 Python floats, row-major, into a C-contiguous float64
+``(4, 4)`` numpy array, in one call (the scalar paths' way to fill their matrix)."""
+
+
+def matrix_from_entries(
+    e00: float, e01: float, e02: float, e11: float, e12: float, e22: float, e23: float, e32: float
+) -> Array:
+    """The float64 ``(4, 4)`` numpy matrix of :func:`perspective_entries`' Python floats (at
+    :data:`ENTRY_INDEX`, zeros elsewhere), each written as ``value + 0.0`` as
+    :func:`camcal._backend.assemble` does."""
+    out = np.empty((4, 4))
+    PACK_4X4(out, 0, e00 + 0.0, e01 + 0.0, e02 + 0.0, 0.0, 0.0, e11 + 0.0, e12 + 0.0, 0.0,
+             0.0, 0.0, e22 + 0.0, e23 + 0.0, 0.0, 0.0, e32 + 0.0, 0.0)  # fmt: skip
     return out
 
 

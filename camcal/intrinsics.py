@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 from ._backend import SCALAR_TYPES, Array, as_python, assemble, coerce, is_dask
 from ._checks import check_choice, check_finite, check_intrinsics, check_positive, check_rule, check_shape, check_whole
@@ -23,6 +23,8 @@ __all__ = [
 PixelConvention = Literal["opencv", "corner"]
 PIXEL_CONVENTIONS: tuple[str, ...] = ("opencv", "corner")
 _INF = math.inf
+_EXACT = 2**53  # the largest int pixel count that float64 holds together with all below it
+_isfinite = math.isfinite
 
 
 def pixel_centre_offset(pixel_convention: str) -> float:
@@ -73,8 +75,35 @@ class Intrinsics:
     height: Any
     skew: Any = 0.0
 
+    _scalars: ClassVar[tuple[float, ...] | None] = None
+    """``(fx, fy, cx, cy, width, height, skew)`` as Python floats when this is one camera of
+    valid Python (or numpy scalar) numbers: the input of the scalar fast path of the
+    projections (set on construction); ``None`` otherwise."""
+
     def __init__(self, fx: Any, fy: Any, cx: Any, cy: Any, width: Any, height: Any, skew: Any = 0.0) -> None:
-        if SCALAR_TYPES.issuperset((type(fx), type(fy), type(cx), type(cy), type(width), type(height), type(skew))):
+        if (
+            type(fx) is float
+            and type(fy) is float
+            and type(cx) is float
+            and type(cy) is float
+            and type(skew) is float
+            and type(width) is int
+            and type(height) is int
+        ):
+            # the common camera, floats and int pixels: the rules below without conversions
+            if (
+                0 < fx < _INF
+                and 0 < fy < _INF
+                and 0 < width <= _EXACT
+                and 0 < height <= _EXACT
+                and _isfinite(cx + cy + skew)
+            ):
+                stored = self.__dict__
+                stored["fx"], stored["fy"], stored["cx"], stored["cy"] = fx, fy, cx, cy
+                stored["width"], stored["height"], stored["skew"] = width, height, skew
+                stored["_scalars"] = (fx, fy, cx, cy, float(width), float(height), skew)
+                return
+        elif SCALAR_TYPES.issuperset((type(fx), type(fy), type(cx), type(cy), type(width), type(height), type(skew))):
             values: tuple[float, ...]
             try:
                 values = (float(fx), float(fy), float(cx), float(cy), float(width), float(height), float(skew))
@@ -89,24 +118,13 @@ class Intrinsics:
                     and 0 < h < _INF
                     and w.is_integer()
                     and h.is_integer()
-                    and math.isfinite(c_x + c_y + s)
+                    and _isfinite(c_x + c_y + s)
                 ):
-                    # one camera of Python numbers: stored as floats (int pixels), and kept
-                    # for the scalar fast path of the projections
-                    object.__setattr__(
-                        self,
-                        "__dict__",
-                        {
-                            "fx": f_x,
-                            "fy": f_y,
-                            "cx": c_x,
-                            "cy": c_y,
-                            "width": int(w),
-                            "height": int(h),
-                            "skew": s,
-                            "_scalars": values,
-                        },
-                    )
+                    # one camera of Python or numpy numbers: stored as floats (int pixels)
+                    stored = self.__dict__
+                    stored["fx"], stored["fy"], stored["cx"], stored["cy"] = f_x, f_y, c_x, c_y
+                    stored["width"], stored["height"], stored["skew"] = int(w), int(h), s
+                    stored["_scalars"] = values
                     return
         for name, value in (
             ("fx", fx),

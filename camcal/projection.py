@@ -20,16 +20,15 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from ._backend import SCALAR_TYPES, Array, as_python, coerce, dask_blocks, in_blocks, is_dask
 from ._checks import check_instance, check_intrinsics, check_near_far, check_rule, check_shape
 from ._perspective import (
+    PACK_4X4,
     PRESET_SIGNS,
     PerspectiveTerms,
     api_signs,
-    depth_terms,
-    infinite_depth_terms,
-    matrix_from_entries,
-    perspective_entries,
     perspective_matrix,
     perspective_terms,
     perspective_terms_scalar,
@@ -102,8 +101,8 @@ def scalar_camera(
     ``api``, when ``K`` holds one camera of Python numbers, ``near`` and ``far`` are such
     numbers with 0 < near < far <= inf, ``pixel_convention`` a lower-case name and ``api`` a
     lower-case preset or a :class:`ClipSpace`; else ``None`` (the array path decides, and
-    names any error)."""
-    values = K.__dict__.get("_scalars") if type(K) is Intrinsics else None
+    names any error). ``K`` was validated when it was built (:attr:`Intrinsics._scalars`)."""
+    values = K._scalars if type(K) is Intrinsics else None
     offset = _OFFSETS.get(pixel_convention) if type(pixel_convention) is str else None
     space = PRESET_SIGNS.get(api) if type(api) is str else api_signs(api)
     if values is None or offset is None or space is None:
@@ -118,6 +117,45 @@ def scalar_camera(
         return None
     fx, fy, cx, cy, w, h, s = values
     return fx, fy, cx + offset, cy + offset, w, h, s, n, f, space
+
+
+def scalar_perspective(
+    K: object, near: object, far: object, pixel_convention: object, api: object
+) -> tuple[float, ...] | None:
+    """:func:`perspective_entries` of :func:`scalar_camera`'s camera in Python floats (the same
+    rules decide; ``None`` where it gives ``None``): the array path's operations
+    (:func:`camera_terms`, :func:`camcal._perspective.depth_row`, in the same order) written
+    out in one call, as one camera's whole cost is such calls. tests/test_scalar_path.py
+    asserts bit equality with the array path."""
+    values = K._scalars if type(K) is Intrinsics else None
+    offset = _OFFSETS.get(pixel_convention) if type(pixel_convention) is str else None
+    signs = PRESET_SIGNS.get(api) if type(api) is str else api_signs(api)
+    if values is None or offset is None or signs is None:
+        return None
+    if type(near) is float and type(far) is float:
+        n, f = near, far
+    elif type(near) in SCALAR_TYPES and type(far) in SCALAR_TYPES:
+        n, f = float(near), float(far)  # type: ignore[arg-type]
+    else:
+        return None
+    if not (0 < n < _INF and f > n):
+        return None
+    fx, fy, cx, cy, w, h, s = values
+    h_sign, y, z_near, z_far = signs
+    if f < _INF:
+        a, b = (z_far * f - z_near * n) / (f - n), (z_near - z_far) * f * n / (f - n)
+    else:
+        a, b = z_far, (z_near - z_far) * n
+    return (  # 2.0 for camera_terms' 2: the same product, without an int operand
+        2.0 * fx / w,
+        (0.0 - 2.0 * s) / w,
+        -h_sign * ((w - 2.0 * (cx + offset)) / w),
+        y * (2.0 * fy / h),
+        -h_sign * y * ((2.0 * (cy + offset) - h) / h),
+        h_sign * a,
+        b,
+        h_sign,
+    )
 
 
 def projection_from_intrinsics(
@@ -140,11 +178,13 @@ def projection_from_intrinsics(
            [ 0.,  0., -2., -3.],
            [ 0.,  0., -1.,  0.]])
     """
-    camera = scalar_camera(K, near, far, pixel_convention, api)
-    if camera is not None:  # one camera of Python numbers: the same operations in Python floats
-        fx, fy, px, py, w, h, s, n, f, (sign, y, z_near, z_far) = camera
-        a, b = depth_terms(n, f, z_near, z_far) if f < _INF else infinite_depth_terms(n, z_near, z_far)
-        return matrix_from_entries(perspective_entries(*camera_terms(fx, fy, px, py, w, h, s), a, b, sign, y))
+    entries = scalar_perspective(K, near, far, pixel_convention, api)
+    if entries is not None:  # one camera of Python numbers: the same operations in Python floats
+        e00, e01, e02, e11, e12, e22, e23, e32 = entries
+        out = np.empty((4, 4))  # matrix_from_entries, inlined: a call is a tenth of this path
+        PACK_4X4(out, 0, e00 + 0.0, e01 + 0.0, e02 + 0.0, 0.0, 0.0, e11 + 0.0, e12 + 0.0, 0.0,
+                 0.0, 0.0, e22 + 0.0, e23 + 0.0, 0.0, 0.0, e32 + 0.0, 0.0)  # fmt: skip
+        return out
     space = clip_space(api)
     values = [K.fx, K.fy, K.cx, K.cy, K.width, K.height, K.skew, near, far] if type(K) is Intrinsics else []
     if any(map(is_dask, values)):
