@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -94,13 +95,6 @@ def infinite_depth_terms(near: Any, z_near: float, z_far: float) -> tuple[Any, A
     return z_far, (z_near - z_far) * near
 
 
-def depth_row_scalar(near: float, far: float, z_near: float, z_far: float) -> tuple[float, float]:
-    """:func:`depth_row` of Python floats (the same operations)."""
-    if far < math.inf:
-        return depth_terms(near, far, z_near, z_far)
-    return infinite_depth_terms(near, z_near, z_far)
-
-
 ENTRY_INDEX = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2), (2, 3), (3, 2))
 """Where the values of :func:`perspective_entries` go; every other entry is zero."""
 
@@ -121,7 +115,7 @@ def perspective_matrix(xp: Any, terms: PerspectiveTerms, space: ClipSpace, out: 
     return assemble(xp, dict(zip(ENTRY_INDEX, entries, strict=True)), (4, 4), like=terms.m00, out=out)
 
 
-PACK_4X4 = struct.Struct("=16d").pack_into
+PACK_4X4: Callable[..., None] = struct.Struct("=16d").pack_into  # numpy arrays are writable buffers
 """``PACK_4X4(out, 0, *values)``: 16 Python floats, row-major, into a C-contiguous float64
 ``(4, 4)`` numpy array, in one call (the scalar paths' way to fill their matrix)."""
 
@@ -143,6 +137,7 @@ _SUMS = [[1.0, 1.0 if (k // 4, k % 4) in _ZEROS else 0.0] for k in range(16)]
 _USED_FLAT = [0, 1, 2, 5, 6, 10, 11]  # m00 m01 m02 m11 m12 A B
 _EPS64 = float(np.finfo(np.float64).eps)
 _FLOAT64 = np.dtype(np.float64)
+_isfinite = math.isfinite
 
 
 def image_terms(Q00: Any, Q01: Any, Q02: Any, Q11: Any, Q12: Any, h: float, y: float) -> tuple[Any, ...]:
@@ -160,41 +155,31 @@ def far_slack(eps: float, a: Any, b: Any, z_far: float) -> Any:
     return 64 * eps * (abs(a) + abs(z_far)) / abs(b)
 
 
-def perspective_terms_scalar(P: Array, space: ClipSpace) -> PerspectiveTerms | None:
-    """:func:`perspective_terms` of one float64 numpy ``(4, 4)`` matrix in Python floats, or
-    ``None`` when ``P`` is anything else or is not plainly valid (structural entries not
+def perspective_terms_scalar(P: object, signs: tuple[float, float, float, float]) -> tuple[float, ...] | None:
+    """:func:`perspective_terms` of one float64 numpy ``(4, 4)`` matrix in Python floats, as
+    ``(m00, m01, m02, m11, m12, near, far)`` for the clip space of ``signs`` (:func:`signs`),
+    or ``None`` when ``P`` is anything else or is not plainly valid (structural entries not
     exactly zero, a failed rule): the array path then decides and names the error."""
     if type(P) is not np.ndarray or P.dtype is not _FLOAT64 or P.shape != (4, 4):
         return None
-    rows = P.tolist()
-    (Q00, Q01, Q02, z03), (z10, Q11, Q12, z13), (z20, z21, Q22, Q23), (z30, z31, w, z33) = rows
+    (Q00, Q01, Q02, z03), (z10, Q11, Q12, z13), (z20, z21, Q22, Q23), (z30, z31, w, z33) = P.tolist()
     # a finite sum means finite entries; the eight entries no camera produces exactly zero
-    if not math.isfinite(sum(rows[0]) + sum(rows[1]) + sum(rows[2]) + sum(rows[3])) or (
-        z03 or z10 or z13 or z20 or z21 or z30 or z31 or z33
+    if (z03 or z10 or z13 or z20 or z21 or z30 or z31 or z33) or not _isfinite(
+        Q00 + Q01 + Q02 + Q11 + Q12 + Q22 + Q23 + w
     ):
         return None
-    h, y, z_near, z_far = signs(space)
+    h, y, z_near, z_far = signs
     scale = w * h
     if scale == 0:
         return None
-    Q00, Q01, Q02, Q11, Q12, Q22, Q23 = (
-        Q00 / scale,
-        Q01 / scale,
-        Q02 / scale,
-        Q11 / scale,
-        Q12 / scale,
-        Q22 / scale,
-        Q23 / scale,
-    )
-    m00, m01, m02, m11, m12 = image_terms(Q00, Q01, Q02, Q11, Q12, h, y)
-    a, b = h * Q22, Q23
+    m00, m01, m02, m11, m12 = image_terms(Q00 / scale, Q01 / scale, Q02 / scale, Q11 / scale, Q12 / scale, h, y)
+    a, b = h * (Q22 / scale), Q23 / scale
     if not (m00 > 0 and m11 > 0 and b != 0):
         return None
     inverse_near, inverse_far = inverse_planes(a, b, z_near, z_far)
     if not (inverse_near > 0 and -far_slack(_EPS64, a, b, z_far) <= inverse_far < inverse_near):
         return None
-    far = 1 / inverse_far if inverse_far > 0 else math.inf
-    return PerspectiveTerms(m00, m01, m02, m11, m12, 1 / inverse_near, far)  # type: ignore[arg-type]
+    return m00, m01, m02, m11, m12, 1 / inverse_near, 1 / inverse_far if inverse_far > 0 else math.inf
 
 
 def perspective_terms(

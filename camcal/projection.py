@@ -237,18 +237,25 @@ def intrinsics_from_projection(
     >>> K.fx, K.cx, round(near, 12), round(far, 9)
     (500.0, 319.5, 0.1, 10.0)
     """
+    offset = _OFFSETS.get(pixel_convention) if type(pixel_convention) is str else None
+    signs = PRESET_SIGNS.get(api) if type(api) is str else api_signs(api)
+    if offset is not None and signs is not None and type(width) in SCALAR_TYPES and type(height) in SCALAR_TYPES:
+        terms = perspective_terms_scalar(P, signs)
+        if terms is not None:  # camera_from_terms in Python floats (the same operations)
+            m00, m01, m02, m11, m12, n, f = terms
+            W, H = float(width), float(height)
+            camera = Intrinsics(
+                m00 * W / 2.0,
+                m11 * H / 2.0,
+                W * (1.0 - m02) / 2.0 - offset,
+                H * (1.0 + m12) / 2.0 - offset,
+                width,
+                height,
+                0.0 - m01 * W / 2.0,
+            )
+            return camera, n, f  # type: ignore[return-value]  # Python floats for one matrix
     space = API_PRESETS.get(api) if type(api) is str else api if type(api) is ClipSpace else None
     space = space if space is not None else clip_space(api)
-    offset = _OFFSETS.get(pixel_convention) if type(pixel_convention) is str else None
-    if offset is not None and type(width) in SCALAR_TYPES and type(height) in SCALAR_TYPES:
-        terms = perspective_terms_scalar(P, space)
-        if terms is not None:
-            fx, fy, cx, cy, skew = camera_from_terms(terms, float(width), float(height), offset)
-            return (
-                Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew),
-                terms.near,
-                terms.far,
-            )
     offset = 0.5 - pixel_centre_offset(pixel_convention)
     _, (P, w, h) = coerce([P, width, height], ["P", "width", "height"])
     check_shape(P, (4, 4), "P")
@@ -275,7 +282,7 @@ def frustum_from_intrinsics(K: Intrinsics, near: Any, far: Any, *, pixel_convent
     """
     camera = scalar_camera(K, near, far, pixel_convention, "opengl")
     if camera is not None and camera[6] == 0:
-        return Frustum(*frustum_edges(*camera[:9]))
+        return _scalar_frustum(*frustum_edges(*camera[:9]))
     xp, (fx, fy, px, py, w, h, s, n, f) = camera_arrays(K, near, far, pixel_convention)
     check_rule(
         xp,
@@ -286,6 +293,20 @@ def frustum_from_intrinsics(K: Intrinsics, near: Any, far: Any, *, pixel_convent
     )
     left, right, bottom, top = frustum_edges(fx, fy, px, py, w, h, s, n, f)[:4]
     return Frustum(left=left, right=right, bottom=bottom, top=top, near=as_python(n), far=as_python(f))
+
+
+def _scalar_frustum(left: float, right: float, bottom: float, top: float, near: float, far: float) -> Frustum:
+    """``Frustum(left, right, bottom, top, near, far)`` of Python floats: where they pass
+    Frustum's own rules (``Frustum._scalar_valid``) it is filled without the dataclass
+    machinery, which costs more than the rest of a one-camera conversion; else built as usual
+    (which names the rule that fails)."""
+    frustum = Frustum.__new__(Frustum)
+    if not frustum._scalar_valid(left, right, bottom, top, near, far):
+        return Frustum(left, right, bottom, top, near, far)
+    fields = frustum.__dict__
+    fields["left"], fields["right"], fields["bottom"], fields["top"] = left, right, bottom, top
+    fields["near"], fields["far"] = near, far
+    return frustum
 
 
 def frustum_edges(fx: Any, fy: Any, px: Any, py: Any, w: Any, h: Any, s: Any, n: Any, f: Any) -> tuple[Any, ...]:

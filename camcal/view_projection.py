@@ -16,15 +16,16 @@ import numpy as np
 
 from ._backend import Array, in_blocks
 from ._checks import ROTATION_TOLERANCE, check_near_far, check_rotation, check_shape
-from ._perspective import depth_row, depth_row_scalar, perspective_entries
+from ._perspective import PACK_4X4, depth_row, perspective_entries
 from .conventions import ClipSpace, clip_space
 from .intrinsics import Intrinsics
 from .poses import eye_from_opencv
-from .projection import camera_arrays, camera_terms, scalar_camera
+from .projection import camera_arrays, camera_terms, scalar_perspective
 
 __all__ = ["view_projection_from_camera"]
 
 _FLOAT64 = np.dtype(np.float64)
+_isfinite = math.isfinite
 
 
 def view_projection_from_camera(
@@ -53,9 +54,9 @@ def view_projection_from_camera(
     >>> (clip[:3] / clip[3]).round(12)
     array([0. , 0. , 0.5])
     """
-    camera = scalar_camera(K, near, far, pixel_convention, api)
-    if camera is not None:
-        result = _scalar_view_projection(camera, R, t)
+    entries = scalar_perspective(K, near, far, pixel_convention, api)
+    if entries is not None:
+        result = _scalar_view_projection(entries, R, t)
         if result is not None:
             return result
     space = clip_space(api)
@@ -97,10 +98,11 @@ def view_projection_rows(p: tuple[Any, ...], v0: Any, v1: Any, v2: Any) -> tuple
     return p00 * v0 + p01 * v1 + p02 * v2, p11 * v1 + p12 * v2, p22 * v2, p32 * v2
 
 
-def _scalar_view_projection(camera: tuple[Any, ...], R: object, t: object) -> Array | None:
-    """P · V of one camera of Python floats and one float64 numpy ``R`` (3, 3), ``t`` (3,),
-    bit for bit the array path's; ``None`` when the inputs are anything else or ``R`` is not
-    plainly a rotation (the array path then decides and names the error)."""
+def _scalar_view_projection(entries: tuple[float, ...], R: object, t: object) -> Array | None:
+    """P · V of one camera's :func:`scalar_perspective` entries and one float64 numpy ``R``
+    (3, 3), ``t`` (3,), bit for bit the array path's (the same :func:`view_projection_rows`
+    per column of V); ``None`` when the inputs are anything else or ``R`` is not plainly a
+    rotation (the array path then decides and names the error)."""
     if (
         type(R) is not np.ndarray
         or type(t) is not np.ndarray
@@ -110,34 +112,29 @@ def _scalar_view_projection(camera: tuple[Any, ...], R: object, t: object) -> Ar
         or t.shape != (3,)
     ):
         return None
-    e = R.tolist()
-    translation = t.tolist()
-    (a, b, c), (d, f, g), (p, q, r) = e
-    if not math.isfinite(a + b + c + d + f + g + p + q + r + sum(translation)):  # finite sum: finite entries
+    (a, b, c), (d, f, g), (p, q, r) = R.tolist()
+    tx, ty, tz = t.tolist()
+    if not _isfinite(a + b + c + d + f + g + p + q + r + tx + ty + tz):  # a finite sum: finite entries
         return None
-    # check_rotation's test, entry by entry: max |R Rᵀ - I| and the determinant
-    error = max(
-        abs(a * a + b * b + c * c - 1.0),
-        abs(d * d + f * f + g * g - 1.0),
-        abs(p * p + q * q + r * r - 1.0),
-        abs(a * d + b * f + c * g - 0.0),
-        abs(a * p + b * q + c * r - 0.0),
-        abs(d * p + f * q + g * r - 0.0),
-    )
-    if not (error <= ROTATION_TOLERANCE and a * (f * r - g * q) - b * (d * r - g * p) + c * (d * q - f * p) > 0):
+    # check_rotation's test in its operations: every |R Rᵀ - I| entry within the tolerance
+    # (a NaN from an overflow fails it) and a positive determinant
+    tol = ROTATION_TOLERANCE
+    if not (
+        -tol <= a * a + b * b + c * c - 1.0 <= tol
+        and -tol <= d * d + f * f + g * g - 1.0 <= tol
+        and -tol <= p * p + q * q + r * r - 1.0 <= tol
+        and -tol <= a * d + b * f + c * g - 0.0 <= tol
+        and -tol <= a * p + b * q + c * r - 0.0 <= tol
+        and -tol <= d * p + f * q + g * r - 0.0 <= tol
+        and a * (f * r - g * q) - b * (d * r - g * p) + c * (d * q - f * p) > 0
+    ):
         return None
-    fx, fy, px, py, w, h, s, n, far, (sign, y, z_near, z_far) = camera
-    depth_a, depth_b = depth_row_scalar(n, far, z_near, z_far)
-    entries = perspective_entries(*camera_terms(fx, fy, px, py, w, h, s), depth_a, depth_b, sign, y)
-    v0 = [1.0 * a, 1.0 * b, 1.0 * c, 1.0 * translation[0]]  # V's rows: diag(1, -1, h) [R | t]
-    v1 = [-1.0 * d, -1.0 * f, -1.0 * g, -1.0 * translation[1]]
-    v2 = [sign * p, sign * q, sign * r, sign * translation[2]]
-    c0, c1, c2, c3 = (view_projection_rows(entries, v0[j], v1[j], v2[j]) for j in range(4))
-    return np.array(
-        (
-            (c0[0], c1[0], c2[0], c3[0]),
-            (c0[1], c1[1], c2[1], c3[1]),
-            (c0[2], c1[2], c2[2], c3[2] + entries[6]),
-            (c0[3], c1[3], c2[3], c3[3]),
-        )
-    )
+    h = entries[7]  # V's rows: diag(1, -1, h) [R | t], as the array path's eye_rows product
+    c0 = view_projection_rows(entries, a, -1.0 * d, h * p)
+    c1 = view_projection_rows(entries, b, -1.0 * f, h * q)
+    c2 = view_projection_rows(entries, c, -1.0 * g, h * r)
+    c3 = view_projection_rows(entries, tx, -1.0 * ty, h * tz)
+    out = np.empty((4, 4))
+    PACK_4X4(out, 0, c0[0], c1[0], c2[0], c3[0], c0[1], c1[1], c2[1], c3[1],
+             c0[2], c1[2], c2[2], c3[2] + entries[6], c0[3], c1[3], c2[3], c3[3])  # fmt: skip
+    return out
