@@ -16,11 +16,11 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-import numpy as np
-
 from camcal.errors import CamcalError
 
-from . import commands, messages, output
+from . import commands, messages
+
+# numpy and cli.output load once a command runs: `camcal --help` and usage errors need neither
 
 CONVENTIONS = (
     "Pixels: OpenCV convention by default ((0, 0) is the centre of the top-left pixel; "
@@ -81,8 +81,13 @@ def _run(argv: list[str], command: str | None, parsers: list[argparse.ArgumentPa
     parsers.append(messages.subparser(parser, command))
     messages.check_options(parsers[0], argv[1:] if command else argv)
     args = parser.parse_args(argv)
+    import numpy as np
+
+    from . import output
+
     try:
-        return int(args.run(args))
+        with np.errstate(all="ignore"):
+            return int(args.run(args))
     except output.NonFiniteResult as error:
         culprit = _extreme_inputs(messages.subparser(parser, command), args)
         hint = f" (check {culprit})" if culprit else ""
@@ -96,7 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     caught: list[warnings.WarningMessage] = []
     parsers: list[argparse.ArgumentParser] = []  # the command's parser, once built
     try:
-        with np.errstate(all="ignore"), warnings.catch_warnings(record=True) as caught:
+        with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("default")
             status = _run(argv, command, parsers)
         _print_warnings(caught)
@@ -134,6 +139,10 @@ _DROPPED_WARNINGS = (RuntimeWarning, DeprecationWarning, PendingDeprecationWarni
 def _print_warnings(caught: list[warnings.WarningMessage]) -> None:
     """Each distinct warning meant for the user as one ``camcal: warning:`` line (numpy's
     RuntimeWarnings are dropped: the printed numbers are checked instead)."""
+    if not caught:
+        return
+    from . import output
+
     seen = set()
     for warning in caught:
         if issubclass(warning.category, _DROPPED_WARNINGS):

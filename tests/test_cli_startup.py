@@ -1,5 +1,5 @@
-"""`camcal --help` lists every subcommand without importing any subcommand module or any
-camcal module beyond the error type (it stays no slower than a conversion)."""
+"""`camcal --help` lists every subcommand without importing any subcommand module, numpy, or
+any camcal module beyond the error type (so it stays faster than a conversion)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def test_help_line_is_the_modules_own(name: str) -> None:
 def test_top_level_help_imports_no_subcommand_module() -> None:
     code = ("import sys\nfrom cli.main import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
             "print(sorted(m for m in sys.modules if m.startswith('cli.') and m.endswith('_cmd')))\n"
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'camcal'))")
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('camcal', 'numpy')))")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT,
                           timeout=60, check=True)
