@@ -168,7 +168,9 @@ def bench_depth(repeat: int) -> None:
 
 
 def bench_cli(repeat: int) -> None:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    # bytecode caching on, as for an installed camcal (pip compiles it, as numpy's): the first
+    # run below writes the checkout's __pycache__; PYTHONDONTWRITEBYTECODE would recompile each time
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"} | {"PYTHONPATH": str(ROOT)}
     command = [sys.executable, "-m", "cli", "to-gl", "--fx", "525", "--fy", "525", "--cx", "319.5", "--cy",
                "239.5", "--width", "640", "--height", "480", "--near", "0.1", "--far", "100", "--json"]
     baseline = [sys.executable, "-c", "import numpy"]
