@@ -120,18 +120,6 @@ PACK_4X4: Callable[..., None] = struct.Struct("=16d").pack_into  # numpy arrays 
 ``(4, 4)`` numpy array, in one call (the scalar paths' way to fill their matrix)."""
 
 
-def matrix_from_entries(
-    e00: float, e01: float, e02: float, e11: float, e12: float, e22: float, e23: float, e32: float
-) -> Array:
-    """The float64 ``(4, 4)`` numpy matrix of :func:`perspective_entries`' Python floats (at
-    :data:`ENTRY_INDEX`, zeros elsewhere), each written as ``value + 0.0`` as
-    :func:`camcal._backend.assemble` does."""
-    out = np.empty((4, 4))
-    PACK_4X4(out, 0, e00 + 0.0, e01 + 0.0, e02 + 0.0, 0.0, 0.0, e11 + 0.0, e12 + 0.0, 0.0,
-             0.0, 0.0, e22 + 0.0, e23 + 0.0, 0.0, 0.0, e32 + 0.0, 0.0)  # fmt: skip
-    return out
-
-
 _ZEROS = ((0, 3), (1, 0), (1, 3), (2, 0), (2, 1), (3, 0), (3, 1), (3, 3))
 _SUMS = [[1.0, 1.0 if (k // 4, k % 4) in _ZEROS else 0.0] for k in range(16)]
 _USED_FLAT = [0, 1, 2, 5, 6, 10, 11]  # m00 m01 m02 m11 m12 A B

@@ -181,7 +181,7 @@ def projection_from_intrinsics(
     entries = scalar_perspective(K, near, far, pixel_convention, api)
     if entries is not None:  # one camera of Python numbers: the same operations in Python floats
         e00, e01, e02, e11, e12, e22, e23, e32 = entries
-        out = np.empty((4, 4))  # matrix_from_entries, inlined: a call is a tenth of this path
+        out = np.empty((4, 4))  # zero except at ENTRY_INDEX, each + 0.0 as assemble writes them
         PACK_4X4(out, 0, e00 + 0.0, e01 + 0.0, e02 + 0.0, 0.0, 0.0, e11 + 0.0, e12 + 0.0, 0.0,
                  0.0, 0.0, e22 + 0.0, e23 + 0.0, 0.0, 0.0, e32 + 0.0, 0.0)  # fmt: skip
         return out
