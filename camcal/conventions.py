@@ -154,7 +154,12 @@ def clip_space(
     >>> clip_space("metal", reversed_z=True).name
     'RH_ZO_reversed_yup'
     """
-    base = api if isinstance(api, ClipSpace) else API_PRESETS[check_choice(api, "api", tuple(API_PRESETS))]
+    base = API_PRESETS.get(api) if type(api) is str else None
+    if base is None:
+        base = api if isinstance(api, ClipSpace) else API_PRESETS[check_choice(api, "api", tuple(API_PRESETS))]
+    overridden = (depth_range, reversed_z, ndc_y, handedness, framebuffer_origin)
+    if overridden == (None, None, None, None, None):
+        return base  # frozen: the preset (or the given space) itself, not a copy
     overrides = {
         "depth_range": depth_range,
         "reversed_z": reversed_z,
