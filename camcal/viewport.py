@@ -47,13 +47,7 @@ def pixel_from_ndc(
 
 
 def ndc_from_pixel(
-    u: Any,
-    v: Any,
-    width: Any,
-    height: Any,
-    *,
-    pixel_convention: str = "opencv",
-    api: str | ClipSpace = "opengl",
+    u: Any, v: Any, width: Any, height: Any, *, pixel_convention: str = "opencv", api: str | ClipSpace = "opengl"
 ) -> tuple[Array, Array]:
     """NDC ``(x, y)`` of pixel coordinates ``(u, v)``: the inverse of :func:`pixel_from_ndc`.
 
