@@ -16,7 +16,9 @@ reference time and their ratio (best of --repeat runs):
 - ``python -m cli to-gl --input sparse --all -o out.npz`` on the --images model, end to end as a
   subprocess (target <= 2 s), against the floor any Python tool pays for the same result:
   ``python -c "import numpy"`` start-up + the plain-Python line split of images.txt + ``np.savez``
-  of the same arrays.
+  of the same arrays;
+- ``python -m cli info`` on the images.txt and the transforms.json (a text summary of every
+  camera), against a fresh process that only reads the file with ``camcal.load_batch``.
 """
 
 from __future__ import annotations
@@ -101,6 +103,20 @@ def cli_to_npz(model: Path, out: Path) -> None:
                     "100", "-o", str(out), "--quiet"], check=True, env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
 
 
+def cli_info(path: Path) -> None:
+    """``camcal info FILE`` in a fresh process, its text thrown away."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    subprocess.run([sys.executable, "-m", "cli", "info", str(path)], check=True, env=env, cwd=ROOT,
+                   stdout=subprocess.DEVNULL)
+
+
+def process_load(path: Path) -> None:
+    """A fresh process that only reads FILE with ``camcal.load_batch``: the floor of ``info``."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    subprocess.run([sys.executable, "-c", "import sys, camcal; camcal.load_batch(sys.argv[1])", str(path)],
+                   check=True, env=env, cwd=ROOT)
+
+
 def python_start() -> None:
     subprocess.run([sys.executable, "-c", "import numpy"], check=True)
 
@@ -156,8 +172,15 @@ def main() -> None:
         print(f"{'':<44} reference parts: python -c 'import numpy' {start * 1e3:.1f} ms, line split "
               f"{parse * 1e3:.1f} ms, np.savez {save * 1e3:.1f} ms ({out.stat().st_size / 2**20:.0f} MiB)")
 
+        ours = best_of(lambda: cli_info(images), args.repeat)
+        reference = best_of(lambda: process_load(images), args.repeat)
+        row(f"CLI info, images.txt of {args.images} images", ours, reference, "a process load_batch-ing it", "-")
+
         transforms = root / "transforms.json"
         write_transforms(transforms, args.frames, rng)
+        ours = best_of(lambda: cli_info(transforms), args.repeat)
+        reference = best_of(lambda: process_load(transforms), args.repeat)
+        row(f"CLI info, transforms.json of {args.frames}", ours, reference, "a process load_batch-ing it", "-")
 
         def json_load() -> object:
             with open(transforms) as stream:
