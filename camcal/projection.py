@@ -127,21 +127,10 @@ def scalar_perspective(
     (:func:`camera_terms`, :func:`camcal._perspective.depth_row`, in the same order) written
     out in one call, as one camera's whole cost is such calls. tests/test_scalar_path.py
     asserts bit equality with the array path."""
-    values = K._scalars if type(K) is Intrinsics else None
-    offset = _OFFSETS.get(pixel_convention) if type(pixel_convention) is str else None
-    signs = PRESET_SIGNS.get(api) if type(api) is str else api_signs(api)
-    if values is None or offset is None or signs is None:
+    camera = scalar_camera(K, near, far, pixel_convention, api)
+    if camera is None:
         return None
-    if type(near) is float and type(far) is float:
-        n, f = near, far
-    elif type(near) in SCALAR_TYPES and type(far) in SCALAR_TYPES:
-        n, f = float(near), float(far)  # type: ignore[arg-type]
-    else:
-        return None
-    if not (0 < n < _INF and f > n):
-        return None
-    fx, fy, cx, cy, w, h, s = values
-    h_sign, y, z_near, z_far = signs
+    fx, fy, px, py, w, h, s, n, f, (h_sign, y, z_near, z_far) = camera
     if f < _INF:
         a, b = (z_far * f - z_near * n) / (f - n), (z_near - z_far) * f * n / (f - n)
     else:
@@ -149,9 +138,9 @@ def scalar_perspective(
     return (  # 2.0 for camera_terms' 2: the same product, without an int operand
         2.0 * fx / w,
         (0.0 - 2.0 * s) / w,
-        -h_sign * ((w - 2.0 * (cx + offset)) / w),
+        -h_sign * ((w - 2.0 * px) / w),
         y * (2.0 * fy / h),
-        -h_sign * y * ((2.0 * (cy + offset) - h) / h),
+        -h_sign * y * ((2.0 * py - h) / h),
         h_sign * a,
         b,
         h_sign,
