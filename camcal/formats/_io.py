@@ -378,6 +378,15 @@ def read_bytes(path: str | os.PathLike[str], limit: int | None = None) -> bytes:
     return data
 
 
+def decode_text(data: bytes, source: Source, problem: str = "is not UTF-8 text") -> str:
+    """``data`` as UTF-8 (a leading byte-order mark dropped), or ``source.fail`` with
+    ``problem`` and the offset of the first undecodable byte."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        source.fail(None, f"{problem} (undecodable byte at offset {error.start})")
+
+
 def read_text(path: str | os.PathLike[str], limit: int | None = None) -> str:
     """The UTF-8 text of a calibration file, or a :class:`CamcalError` saying why not.
 
@@ -392,10 +401,7 @@ def read_text(path: str | os.PathLike[str], limit: int | None = None) -> str:
     nul = data.find(b"\0")
     if nul >= 0:
         source.fail(None, f"is a binary file (NUL byte at offset {nul}), not a text calibration file")
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as error:
-        source.fail(None, f"is not UTF-8 text (undecodable byte at offset {error.start})")
+    text = decode_text(data, source)
     if not text.strip():
         source.fail(None, "is empty")
     return text

@@ -41,7 +41,7 @@ import numpy as np
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
 from ._batch import CameraBatch
-from ._io import MAX_PIXELS, Source, open_regular, parse_number, read_bytes
+from ._io import MAX_PIXELS, Source, decode_text, open_regular, parse_number, read_bytes
 from ._record import Camera
 
 __all__ = ["COLUMNS", "OPTIONAL_COLUMNS", "read", "read_batch", "read_batch_file", "read_file", "sniff", "sniff_file"]
@@ -251,10 +251,7 @@ def read_batch_file(path: Path, source: Source, image_size: tuple[int, int] | No
     (``read_batch``) when the file is not ``.npy``."""
     data = read_bytes(path)
     if not data.startswith(_MAGIC):
-        try:
-            text = data.decode("utf-8-sig")
-        except UnicodeDecodeError as error:
-            source.fail(None, f"is neither a .npy array nor UTF-8 CSV text (undecodable byte at {error.start})")
+        text = decode_text(data, source, "is neither a .npy array nor UTF-8 CSV text")
         return read_batch(text, source, image_size)
     values = _npy_table(data, source)
     names = list(_ALL[: values.shape[1]])
