@@ -61,22 +61,38 @@ def is_dask(value: object) -> bool:
     return dask_array is not None and isinstance(value, dask_array.Array)
 
 
-def dask_blocks(fn: Callable[..., Array], values: Sequence[object], output_tail: tuple[int, ...]) -> Any:
+def dask_blocks(
+    fn: Callable[..., Array],
+    values: Sequence[object],
+    output_tail: tuple[int, ...],
+    tails: Sequence[int] | None = None,
+) -> Any:
     """``fn(*values)`` for values of which some are dask arrays: a lazy dask array of shape
     ``(*batch, *output_tail)`` evaluated chunk by chunk on numpy blocks (each chunk of the
     broadcast batch is one call of ``fn``, which validates it: an error names the index in its
-    chunk). Memory stays bounded by the chunks in flight, so a reduction of the result (or
-    ``dask.array.store``) runs through any batch size, and dask.distributed spreads the chunks
-    over a cluster.
+    chunk). ``tails[i]`` is the number of trailing non-batch axes of ``values[i]`` (2 for a
+    matrix; 0 by default), kept whole in every chunk; the batch axes broadcast. Memory stays
+    bounded by the chunks in flight, so a reduction of the result (or ``dask.array.store``)
+    runs through any batch size, and dask.distributed spreads the chunks over a cluster.
     """
     import dask.array as da
 
+    tails = [0] * len(values) if tails is None else list(tails)
     where = [i for i, v in enumerate(values) if hasattr(v, "shape")]  # arrays; numbers stay Python numbers
-    arrays = da.broadcast_arrays(*(da.asarray(values[i]) for i in where))
+    arrays = [da.asarray(values[i]) for i in where]
+    kept = [tails[i] for i in where]
+    batch = np.broadcast_shapes(*(a.shape[: a.ndim - t] for a, t in zip(arrays, kept, strict=True)))
     floats = [a.dtype for a in arrays if np.issubdtype(a.dtype, np.floating)]
     dtype = np.result_type(*floats) if floats else np.dtype(np.float64)
-    ndim = arrays[0].ndim
-    arrays = list(da.core.unify_chunks(*(x for a in arrays for x in (a, tuple(range(ndim)))))[1])
+    ndim = len(batch)
+    batch_index = tuple(f"b{j}" for j in range(ndim))
+    pairs: list[Any] = []
+    for k, (a, t) in enumerate(zip(arrays, kept, strict=True)):
+        a = da.broadcast_to(a, (*batch, *a.shape[a.ndim - t :]))
+        if t:
+            a = a.rechunk(dict.fromkeys(range(ndim, ndim + t), -1))  # the matrix axes in one piece
+        pairs += [a, (*batch_index, *(f"t{k}_{j}" for j in range(t)))]
+    _, unified = da.core.unify_chunks(*pairs)
 
     def chunk(*blocks: Array) -> Array:
         given = list(values)
@@ -84,12 +100,15 @@ def dask_blocks(fn: Callable[..., Array], values: Sequence[object], output_tail:
             given[i] = block
         return fn(*given)
 
-    return da.map_blocks(
+    out_index = (*batch_index, *(f"o{j}" for j in range(len(output_tail))))
+    inputs = [x for a, index in zip(unified, pairs[1::2], strict=True) for x in (a, index)]
+    return da.blockwise(
         chunk,
-        *arrays,
-        new_axis=list(range(ndim, ndim + len(output_tail))),
-        chunks=(*arrays[0].chunks, *((size,) for size in output_tail)),
+        out_index,
+        *inputs,
+        new_axes={f"o{j}": size for j, size in enumerate(output_tail)},
         dtype=dtype,
+        concatenate=True,
     )
 
 
@@ -169,31 +188,45 @@ def assemble(
     return out
 
 
-BLOCK_BYTES = 1 << 20
-"""Input bytes per block in :func:`in_blocks` (8192 cameras' 4x4 float64 matrices): a block
-and its temporaries stay in cache."""
+BLOCK_BYTES = 1 << 19
+"""Bytes per block in :func:`in_blocks`, counting the batch-varying inputs and the outputs
+written in place (about 4000 cameras' 4x4 float64 matrices): a block, its temporaries and
+its slice of the output stay in a core's L2 cache."""
 
 
 def in_blocks(
-    fn: Callable[..., Any], arrays: Sequence[Array], tails: Sequence[int], output_tail: tuple[int, ...] | None = None
+    fn: Callable[..., Any],
+    arrays: Sequence[Array],
+    tails: Sequence[int],
+    output_tail: tuple[int, ...] | None = None,
+    *,
+    outputs: int = 1,
 ) -> Any:
     """``fn(*arrays)``, evaluated block by block along the flattened batch for large numpy
     batches (the same result, without a pass over main memory per matrix entry).
 
     ``tails[i]`` is the number of trailing non-batch axes of ``arrays[i]`` (2 for a matrix).
     ``fn`` returns an array or a tuple of arrays whose leading axis is the batch. With
-    ``output_tail`` (e.g. ``(4, 4)``) the blocks instead fill one zeroed output in place:
-    ``fn(*block, out=view)`` writes its block of the result into ``view``. Arrays of
-    batch size one are passed whole; torch tensors are never split (one kernel per op suits
-    the GPU). A :class:`CamcalError` raised in a block names the element's index in the
-    whole batch (:func:`camcal._checks.block_offset`).
+    ``output_tail`` (e.g. ``(4, 4)``, or ``()`` for one value per element) the blocks instead
+    fill preallocated outputs in place: ``fn(*block, out=view)`` writes its block of the
+    result into ``view`` (a tuple of ``outputs`` views when ``outputs > 1``; ``fn`` called
+    without ``out`` returns its result). Arrays of batch size one are passed whole; torch
+    tensors are never split (one kernel per op suits the GPU). A :class:`CamcalError` raised
+    in a block names the element's index in the whole batch
+    (:func:`camcal._checks.block_offset`).
     """
     if any(is_torch(a) for a in arrays):
         return fn(*arrays)
     batch = np.broadcast_shapes(*(a.shape[: a.ndim - t] for a, t in zip(arrays, tails, strict=True)))
     count = math.prod(batch)
-    row_bytes = sum(a.itemsize * math.prod(a.shape[a.ndim - t :]) for a, t in zip(arrays, tails, strict=True))
-    rows = max(1024, BLOCK_BYTES // row_bytes)
+    row_bytes = sum(
+        a.itemsize * math.prod(a.shape[a.ndim - t :])
+        for a, t in zip(arrays, tails, strict=True)
+        if math.prod(a.shape[: a.ndim - t]) > 1
+    )
+    if output_tail is not None:
+        row_bytes += outputs * np.result_type(*arrays).itemsize * math.prod(output_tail)
+    rows = max(1024, BLOCK_BYTES // max(row_bytes, 1))
     if count <= 2 * rows:
         return fn(*arrays)
     flat = []
@@ -202,24 +235,26 @@ def in_blocks(
             flat.append(a.reshape(a.shape[a.ndim - t :]) if t else a.reshape(()))
         else:
             flat.append(np.broadcast_to(a, (*batch, *a.shape[a.ndim - t :])).reshape(count, *a.shape[a.ndim - t :]))
-    outputs: list[np.ndarray] = []
+    results: list[np.ndarray] = []
     single = False
     if output_tail is not None:
-        single, outputs = True, [np.zeros((count, *output_tail), dtype=np.result_type(*arrays))]
+        dtype = np.result_type(*arrays)
+        single, results = outputs == 1, [np.zeros((count, *output_tail), dtype=dtype) for _ in range(outputs)]
     for start in range(0, count, rows):
         part = [a[start : start + rows] if a.ndim > t else a for a, t in zip(flat, tails, strict=True)]
         with block_offset(start, batch, min(rows, count - start)):
             if output_tail is not None:
-                fn(*part, out=outputs[0][start : start + rows])
+                views = tuple(out[start : start + rows] for out in results)
+                fn(*part, out=views[0] if single else views)
                 continue
             result = fn(*part)
         single = not isinstance(result, tuple)
-        results = (result,) if single else result
-        if not outputs:
-            outputs = [np.empty((count, *np.shape(r)[1:]), dtype=np.asarray(r).dtype) for r in results]
-        for out, r in zip(outputs, results, strict=True):
+        parts = (result,) if single else result
+        if not results:
+            results = [np.empty((count, *np.shape(r)[1:]), dtype=np.asarray(r).dtype) for r in parts]
+        for out, r in zip(results, parts, strict=True):
             out[start : start + rows] = r
-    shaped = [out.reshape(*batch, *out.shape[1:]) for out in outputs]
+    shaped = [out.reshape(*batch, *out.shape[1:]) for out in results]
     return shaped[0] if single else tuple(shaped)
 
 

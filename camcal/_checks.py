@@ -44,6 +44,8 @@ __all__ = [
     "first_failure",
     "first_index",
     "indexed",
+    "rotation_tolerance",
+    "rotations_plainly_valid",
 ]
 
 ROTATION_TOLERANCE = 1e-5
@@ -244,12 +246,65 @@ def _wrong_shape(name: str, wanted: str, shape: tuple[int, ...]) -> CamcalError:
     return CamcalError(f"{name} must have shape {wanted}; got shape {shape}")
 
 
+def rotation_tolerance(dtype: Any) -> float:
+    """max |RRᵀ - I| allowed for a rotation of ``dtype``: :data:`ROTATION_TOLERANCE`, or 100
+    machine epsilons of a low-precision dtype."""
+    return max(ROTATION_TOLERANCE, 100 * float(np.finfo(dtype).eps))
+
+
+_ROTATION_BLOCK = 4096  # rotations per block of the numpy test: its rows stay in cache
+
+
+def _extended_rows(R: np.ndarray) -> np.ndarray:
+    """:func:`rotations_plainly_valid`'s ``(3, 5, m)`` rows of ``m`` matrices ``R`` ``(m, 3, 3)``."""
+    rows = np.empty((3, 5, R.shape[0]), dtype=R.dtype)
+    rows[:, :3] = R.transpose(1, 2, 0)
+    rows[:, 3:] = rows[:, :2]
+    return rows
+
+
+def rotations_plainly_valid(r: np.ndarray, tolerance: float) -> bool:
+    """True when every matrix of a numpy block is a rotation by :func:`check_rotation`'s
+    rule. ``r`` ``(3, 5, m)`` holds the rows of m matrices as structure of arrays with their
+    first two entries repeated: ``r[i] = [R_i0, R_i1, R_i2, R_i0, R_i1]``. The same arithmetic
+    as the element-wise test, (R_i0 R_j0 + R_i1 R_j1) + R_i2 R_j2 - δ_ij and the determinant
+    r0 · (r1 × r2), with each bound tested by a minimum and a maximum of the block (rounding
+    is monotonic, so max fl(x - 1) = fl(max x - 1)); NaN, inf and overflow fail. False says
+    only "not plainly": :func:`check_rotation` decides and names the matrix.
+    """
+    with np.errstate(all="ignore"):
+        row = r[:, :3]
+        products = np.empty((2, 3, 3, r.shape[-1]), dtype=r.dtype)
+        np.multiply(row, row, out=products[0])  # R_i · R_i, entry by entry
+        np.multiply(row[:2], row[1:], out=products[1, :2])  # R_0 · R_1, R_1 · R_2
+        np.multiply(row[0], row[2], out=products[1, 2])  # R_0 · R_2
+        gram = products[:, :, 0] + products[:, :, 1]
+        gram += products[:, :, 2]
+        diagonal, off = gram
+        if not (
+            diagonal.max() - 1.0 <= tolerance
+            and diagonal.min() - 1.0 >= -tolerance
+            and off.max() <= tolerance
+            and off.min() >= -tolerance
+        ):
+            return False
+        # r1 x r2 = [f s - g q, g p - d s, d q - f p] for rows (a, b, c), (d, f, g), (p, q, s);
+        # g p - d s is -(d s - g p) exactly, so the sum is check_rotation's determinant
+        cross = r[1, 1:4] * r[2, 2:5]
+        cross -= r[1, 2:5] * r[2, 1:4]
+        cross *= row[0]
+        det = cross[0] + cross[1]
+        det += cross[2]
+        return bool(det.min() > 0)
+
+
 def check_rotation(xp: Any, R: Any, name: str = "R") -> None:
     """Every ``R`` of shape ``(*, 3, 3)`` (already a floating array of ``xp``) is a rotation.
 
     A rotation is orthonormal (max |RRᵀ - I| <= :data:`ROTATION_TOLERANCE`, or 100 machine
     epsilons of a low-precision dtype) with determinant +1 (not a reflection). The message
-    names the first failing batch element.
+    names the first failing batch element. A numpy batch is tested in cache-sized blocks
+    (:func:`rotations_plainly_valid`); the element-wise test below runs only to name a failure.
 
     >>> check_rotation(np, np.diag([1.0, 1.0, -1.0]))
     Traceback (most recent call last):
@@ -257,11 +312,18 @@ def check_rotation(xp: Any, R: Any, name: str = "R") -> None:
     camcal.errors.CamcalError: R is not a rotation: its determinant is -1 (a reflection); a rotation has determinant +1
     """
     check_shape(R, (3, 3), name)
+    tolerance = rotation_tolerance(R.dtype) if xp is np else max(ROTATION_TOLERANCE, 100 * float(xp.finfo(R.dtype).eps))
+    if xp is np and R.size:
+        flat = R.reshape(-1, 3, 3)
+        if all(
+            rotations_plainly_valid(_extended_rows(flat[i : i + _ROTATION_BLOCK]), tolerance)
+            for i in range(0, len(flat), _ROTATION_BLOCK)
+        ):
+            return
     # whole-batch tests first (one reduction each); per-matrix values only to name a failure
     if not bool(xp.all(xp.isfinite(R))):
         finite = xp.all(xp.isfinite(xp.reshape(R, (*R.shape[:-2], 9))), axis=-1)
         raise CamcalError(f"{indexed(name, first_index(xp, ~finite))} must be finite")
-    tolerance = max(ROTATION_TOLERANCE, 100 * float(xp.finfo(R.dtype).eps))
     # entries beyond ±1 first: no rotation has them, and squaring a 1e308 would overflow
     large = xp.any(xp.reshape(xp.abs(R), (*R.shape[:-2], 9)) > 1 + tolerance, axis=-1)
     if bool(xp.any(large)):

@@ -20,8 +20,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from ._backend import SCALAR_TYPES, Array, as_python, coerce, dask_blocks, in_blocks, is_dask
 from ._checks import check_instance, check_intrinsics, check_near_far, check_rule, check_shape
+from ._kernels import plane_terms, projection_into
 from ._perspective import (
     PRESET_SIGNS,
     PerspectiveTerms,
@@ -158,9 +161,27 @@ def projection_from_intrinsics(
 
         return dask_blocks(chunk, values, (4, 4))
     xp, arrays = camera_arrays(K, near, far, pixel_convention)
+    if xp is np:
+        return _projection_numpy(space, arrays)
 
     def block(*values: Array, out: Array | None = None) -> Array:
         return camera_projection_block(xp, space, *values, out=out)
+
+    return in_blocks(block, arrays, tails=[0] * len(arrays), output_tail=(4, 4))
+
+
+def _projection_numpy(space: ClipSpace, arrays: list[Array]) -> Array:
+    """:func:`projection_from_intrinsics` of numpy :func:`camera_arrays`, in cache-sized
+    blocks written into the output (:func:`camcal._kernels.projection_into`); planes shared
+    by the whole batch are checked and turned into the depth row once."""
+    n, f = arrays[7], arrays[8]
+    shared = plane_terms(n, f, space) if n.size == 1 and f.size == 1 else None
+
+    def block(*values: Any, out: np.ndarray | None = None) -> Array:
+        if out is None:
+            out = np.zeros((*np.broadcast_shapes(*(v.shape for v in values)), 4, 4), dtype=values[0].dtype)
+        depth = shared if shared is not None else plane_terms(values[7], values[8], space)
+        return projection_into(out, values[:7], depth, space)
 
     return in_blocks(block, arrays, tails=[0] * len(arrays), output_tail=(4, 4))
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from ._backend import Array, in_blocks
 from ._checks import ROTATION_TOLERANCE, check_near_far, check_rotation, check_shape
+from ._kernels import plane_terms, view_projection_into
 from ._perspective import depth_row, depth_row_scalar, perspective_entries
 from .conventions import ClipSpace, clip_space
 from .intrinsics import Intrinsics
@@ -62,6 +63,8 @@ def view_projection_from_camera(
     xp, arrays = camera_arrays(K, near, far, pixel_convention, ("R", R), ("t", t))
     check_shape(arrays[-2], (3, 3), "R")
     check_shape(arrays[-1], (3,), "t")
+    if xp is np:
+        return _view_projection_numpy(space, arrays)
     eye_rows = xp.asarray(eye_from_opencv(api=space), dtype=arrays[0].dtype, device=arrays[0].device)[:, None]
     sign, y = space.forward_sign, space.y_sign
 
@@ -87,6 +90,40 @@ def view_projection_from_camera(
         return M
 
     return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4))
+
+
+def _view_projection_numpy(space: ClipSpace, arrays: list[Array]) -> Array:
+    """:func:`view_projection_from_camera` of numpy arrays: in cache-sized blocks written into
+    the output (:func:`camcal._kernels.view_projection_into`), with planes shared by the whole
+    batch checked and turned into the depth row once."""
+    n, f = arrays[7], arrays[8]
+    shared = plane_terms(n, f, space) if n.size == 1 and f.size == 1 else None
+
+    def block(*values: Any, out: np.ndarray | None = None) -> Array:
+        *camera, n, f, R, t = values
+        batch = np.broadcast_shapes(*(v.shape for v in (*camera, n, f)), R.shape[:-2], t.shape[:-1])
+        count = math.prod(batch)
+        depth = shared if shared is not None else plane_terms(n, f, space)
+        if count == 0:
+            return np.zeros((*batch, 4, 4), dtype=R.dtype)
+        flat = [v if v.shape in ((), (count,)) else _flat(v, batch) for v in (*camera, *depth)]
+        R, t = _flat(R, batch, (3, 3)), _flat(t, batch, (3,))
+        target = np.empty((count, 4, 4), dtype=R.dtype) if out is None else out
+        view_projection_into(target, tuple(flat[:7]), (flat[7], flat[8]), R, t, space)
+        return target.reshape(*batch, 4, 4)
+
+    return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4))
+
+
+def _flat(value: np.ndarray, batch: tuple[int, ...], tail: tuple[int, ...] = ()) -> np.ndarray:
+    """``value`` ``(*, *tail)`` broadcast to ``(*batch, *tail)``, batch axes flattened into
+    one (a single camera value as a 0-d array)."""
+    count = math.prod(batch)
+    if value.shape == (count, *tail):
+        return value
+    if not tail and value.size == 1:
+        return value.reshape(())
+    return np.broadcast_to(value, (*batch, *tail)).reshape(count, *tail)
 
 
 def view_projection_rows(p: tuple[Any, ...], v0: Any, v1: Any, v2: Any) -> tuple[Any, Any, Any, Any]:

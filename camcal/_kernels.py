@@ -1,0 +1,142 @@
+"""Fused numpy kernels of the batch conversions, evaluated block by block (cache-sized).
+
+Each kernel evaluates the formulas of the array-API path it stands for
+(:func:`camcal.projection.camera_terms`, :func:`camcal._perspective.perspective_entries`,
+:func:`camcal._perspective.depth_row`, :func:`camcal._perspective.perspective_terms`,
+:func:`camcal.view_projection.view_projection_rows`) with the same IEEE operations in the same
+order, so its results are bit for bit theirs and the scalar path's
+(tests/test_scalar_path.py, tests/test_kernels.py). What changes is how they are evaluated:
+
+- results are written straight into a preallocated output, structure-of-arrays temporaries
+  are contiguous rows of the block;
+- a factor that is exactly ±1 (a handedness or y sign) becomes an exact negation or nothing,
+  and ``x + 0.0`` (which turns -0.0 into 0.0) is fused into the write;
+- work that depends only on a plane or a sign shared by the whole batch is done once;
+- validation is a few whole-block reductions (a minimum, a maximum, a finite sum) that accept
+  exactly the inputs the element-wise rules accept; when one fails, the element-wise check of
+  :mod:`camcal._checks` runs on the block and names the first failing element.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ._checks import check_near_far, check_rotation, rotation_tolerance, rotations_plainly_valid
+from .conventions import ClipSpace
+
+__all__ = ["plane_terms", "projection_into", "view_projection_into"]
+
+Float = Any  # a numpy array or numpy scalar of a floating dtype
+
+
+def _write(value: Float, sign: float, out: np.ndarray) -> None:
+    """``out[...] = sign * value + 0.0`` for ``sign`` = ±1, in one operation (0.0 - x is
+    -x + 0.0 bit for bit, signed zeros included)."""
+    if sign > 0:
+        np.add(value, 0.0, out=out)
+    else:
+        np.subtract(0.0, value, out=out)
+
+
+def near_far_ok(n: Float, f: Float) -> bool:
+    """``0 < near < inf`` and ``far > near`` everywhere, as reductions (NaN fails)."""
+    return bool(np.min(n) > 0 and np.max(n) < math.inf and np.all(np.greater(f, n)))
+
+
+def plane_terms(n: Float, f: Float, space: ClipSpace) -> tuple[Float, Float]:
+    """:func:`camcal._checks.check_near_far` and :func:`camcal._perspective.depth_row`'s
+    ``(A / h, B)`` of near and far (numpy): without ``where`` when every far plane is finite."""
+    if not near_far_ok(n, f):
+        check_near_far(np, n, f)
+    z_near, z_far = space.ndc_depth_near_far
+    if np.max(f) < math.inf:  # every far plane finite: depth_terms as they are
+        span = f - n
+        return (z_far * f - z_near * n) / span, (z_near - z_far) * f * n / span
+    from ._perspective import depth_row
+
+    return depth_row(np, n, f, space)
+
+
+def projection_into(
+    out: np.ndarray,
+    camera: tuple[Float, ...],
+    depth: tuple[Float, Float],
+    space: ClipSpace,
+) -> np.ndarray:
+    """The render projection matrices of ``camera`` = ``(fx, fy, px, py, w, h, s)`` and the
+    depth row terms ``depth`` = ``(a, b)`` (:func:`plane_terms`), written into the
+    zero-filled ``out`` ``(*, 4, 4)``: :func:`camcal.projection.camera_terms`, then
+    :func:`camcal._perspective.perspective_entries`, each entry + 0.0."""
+    fx, fy, px, py, w, h, s = camera
+    a, b = depth
+    hand, y = space.forward_sign, space.y_sign
+    np.divide(2 * fx, w, out=out[..., 0, 0])  # m00 = 2 fx / w >= +0: + 0.0 changes nothing
+    _write((0.0 - 2 * s) / w, 1.0, out[..., 0, 1])
+    _write((w - 2 * px) / w, -hand, out[..., 0, 2])
+    if y > 0:
+        np.divide(2 * fy, h, out=out[..., 1, 1])  # likewise m11 >= +0
+    else:
+        _write(2 * fy / h, -1.0, out[..., 1, 1])
+    _write((2 * py - h) / h, -hand * y, out[..., 1, 2])
+    _write(a, hand, out[..., 2, 2])
+    _write(b, 1.0, out[..., 2, 3])
+    out[..., 3, 2] = hand + 0.0
+    return out
+
+
+def view_projection_into(
+    out: np.ndarray,
+    camera: tuple[Float, ...],
+    depth: tuple[Float, Float],
+    R: np.ndarray,
+    t: np.ndarray,
+    space: ClipSpace,
+) -> np.ndarray:
+    """P · V of one block, ``out`` ``(m, 4, 4)`` for ``R`` ``(m, 3, 3)``, ``t`` ``(m, 3)``
+    and camera values of batch ``(m,)`` or ``()``; checks every ``R`` (naming the first that
+    is no rotation).
+
+    :func:`camcal.view_projection.view_projection_rows` on V's rows v0 = r0, v1 = -r1,
+    v2 = h r2 (r_i = [R_i, t_i]) with the signs folded into P's entries, which is exact:
+    M0 = m00 r0 + (-m01) r1 + (-m02) r2, M1 = (-y m11) r1 + (-y m12) r2, M2 = a r2 (+ b at
+    [2, 3]), M3 = r2, in structure-of-arrays rows of the block.
+    """
+    m = R.shape[0]
+    dtype = out.dtype
+    # rows[i] = [t_i, R_i0, R_i1, R_i2, R_i0, R_i1] of every camera: [t_i, R_i] for the
+    # product, R_i with its first two entries repeated for the cross product r1 x r2
+    rows = np.empty((3, 6, m), dtype=dtype)
+    rows[:, 1:4] = R.transpose(1, 2, 0)
+    rows[:, 0] = t.T
+    rows[:, 4:] = rows[:, 1:3]
+    if not rotations_plainly_valid(rows[:, 1:], rotation_tolerance(dtype)):
+        check_rotation(np, R)  # names the first matrix that is not a rotation
+    fx, fy, px, py, w, h, s = camera
+    a, b = depth
+    y = space.y_sign
+    # coefficients of r1 and r2 in M0 and M1: [[-m01, -m02], [-y m11, -y m12]]
+    coefficients = np.empty((2, 2, m), dtype=dtype)
+    np.negative((0.0 - 2 * s) / w, out=coefficients[0, 0])
+    np.negative((w - 2 * px) / w, out=coefficients[0, 1])
+    if y > 0:
+        np.negative(2 * fy / h, out=coefficients[1, 0])
+        np.negative((2 * py - h) / h, out=coefficients[1, 1])
+    else:
+        np.divide(2 * fy, h, out=coefficients[1, 0])
+        np.divide(2 * py - h, h, out=coefficients[1, 1])
+    terms = coefficients[:, :, None, :] * rows[None, 1:, :4]  # (2, 2, 4, m): c_ij r_(j+1)
+    result = np.empty((3, 4, m), dtype=dtype)  # M0, M1, M2 as [M_i3, M_i0, M_i1, M_i2]
+    np.multiply(rows[0, :4], 2 * fx / w, out=result[0])
+    result[0] += terms[0, 0]
+    result[0] += terms[0, 1]
+    np.add(terms[1, 0], terms[1, 1], out=result[1])
+    np.multiply(rows[2, :4], a, out=result[2])
+    result[2, 0] += b
+    out[:, :3, :3] = result[:, 1:].transpose(2, 0, 1)
+    out[:, :3, 3] = result[:, 0].T
+    out[:, 3, :3] = rows[2, 1:4].T
+    out[:, 3, 3] = rows[2, 0]
+    return out
