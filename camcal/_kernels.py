@@ -20,16 +20,28 @@ order, so its results are bit for bit theirs and the scalar path's
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from ._checks import check_near_far, check_rotation, rotation_tolerance, rotations_plainly_valid
+from ._checks import check_near_far, rotation_tolerance, rotations_plainly_valid
 from .conventions import ClipSpace
 
-__all__ = ["plane_terms", "projection_into", "view_projection_into"]
+__all__ = ["flat", "matrix_terms_into", "plane_terms", "projection_into", "view_projection_into"]
 
 Float = Any  # a numpy array or numpy scalar of a floating dtype
+
+
+def flat(value: np.ndarray, batch: tuple[int, ...], tail: tuple[int, ...] = ()) -> np.ndarray:
+    """``value`` ``(*, *tail)`` broadcast to ``(*batch, *tail)`` with the batch axes flattened
+    into one (a single value without a tail as a 0-d array)."""
+    count = math.prod(batch)
+    if value.shape == (count, *tail):
+        return value
+    if not tail and value.size == 1:
+        return value.reshape(())
+    return np.broadcast_to(value, (*batch, *tail)).reshape(count, *tail)
 
 
 def _write(value: Float, sign: float, out: np.ndarray) -> None:
@@ -94,10 +106,12 @@ def view_projection_into(
     R: np.ndarray,
     t: np.ndarray,
     space: ClipSpace,
+    checked: Callable[[], Any],
 ) -> np.ndarray:
     """P · V of one block, ``out`` ``(m, 4, 4)`` for ``R`` ``(m, 3, 3)``, ``t`` ``(m, 3)``
-    and camera values of batch ``(m,)`` or ``()``; checks every ``R`` (naming the first that
-    is no rotation).
+    and camera values of batch ``(m,)`` or ``()``; checks every ``R``: when they are not
+    plainly rotations, ``checked()`` runs :func:`camcal._checks.check_rotation` on them as the
+    caller holds them (naming the first that is not one).
 
     :func:`camcal.view_projection.view_projection_rows` on V's rows v0 = r0, v1 = -r1,
     v2 = h r2 (r_i = [R_i, t_i]) with the signs folded into P's entries, which is exact:
@@ -113,7 +127,7 @@ def view_projection_into(
     rows[:, 0] = t.T
     rows[:, 4:] = rows[:, 1:3]
     if not rotations_plainly_valid(rows[:, 1:], rotation_tolerance(dtype)):
-        check_rotation(np, R)  # names the first matrix that is not a rotation
+        checked()
     fx, fy, px, py, w, h, s = camera
     a, b = depth
     y = space.y_sign
@@ -140,3 +154,94 @@ def view_projection_into(
     out[:, 3, :3] = rows[2, 1:4].T
     out[:, 3, 3] = rows[2, 0]
     return out
+
+
+_ABS_SUMS = None  # perspective_terms' (16, 2) matrix: [sum of |entries|, sum of |entries that must vanish|]
+
+
+def matrix_terms_into(
+    out: tuple[np.ndarray, ...],
+    P: np.ndarray,
+    w: Float,
+    h: Float,
+    offset: float,
+    space: ClipSpace,
+    checked: Callable[[], Any],
+) -> None:
+    """``(fx, fy, cx, cy, skew, near, far)`` of a block of render projection matrices ``P``
+    ``(m, 4, 4)`` written into the seven ``(m,)`` arrays ``out``:
+    :func:`camcal._perspective.perspective_terms`, then
+    :func:`camcal.projection.camera_from_terms`, the same operations. Its checks run as block
+    reductions on the same values (the bounds of ``perspective_terms``' matrix product, the
+    signs as minima); when one fails, ``checked()`` runs ``perspective_terms`` on the block as
+    the caller holds it (so the error names the matrix by its index there) and gives its
+    terms."""
+    from ._perspective import _SUMS, far_slack
+
+    global _ABS_SUMS
+    if _ABS_SUMS is None:
+        _ABS_SUMS = np.asarray(_SUMS, dtype=np.float64)
+    m = P.shape[0]
+    dtype = P.dtype
+    hand, y = space.forward_sign, space.y_sign
+    z_near, z_far = space.ndc_depth_near_far
+    flat = P.reshape(m, 16)
+    with np.errstate(all="ignore"):
+        sums = np.abs(flat) @ _ABS_SUMS.astype(dtype, copy=False)
+        total, structural = sums[:, 0], sums[:, 1]
+        plain = bool(total.max() < math.inf) and (
+            structural.max() == 0 or bool(np.all(structural <= 64 * float(np.finfo(dtype).eps) * total))
+        )
+        scale = flat[:, 14] * hand
+        plain = plain and bool(scale.all())
+        if plain:
+            q = np.empty((7, m), dtype=dtype)
+            for rows, columns in ((slice(0, 3), slice(0, 3)), (slice(3, 5), slice(5, 7)), (slice(5, 7), slice(10, 12))):
+                np.divide(flat[:, columns].T, scale, out=q[rows])
+            m00, m01, m02, m11, m12, q22, b = q
+            if hand > 0:  # m02 = -h Q02, m12 = -h y Q12: exact negations
+                m02 = np.negative(m02)
+            if y < 0:
+                m11 = np.negative(m11)
+            if -hand * y < 0:
+                m12 = np.negative(m12)
+            a = q22 if hand > 0 else np.negative(q22)
+            plain = bool(m00.min() > 0 and m11.min() > 0 and b.all())
+        if plain:
+            inverse_near = (z_near - a) / b
+            inverse_far = (z_far - a) / b
+            lowest = inverse_far.min()
+            plain = bool(
+                inverse_near.min() > 0
+                and (lowest >= 0 or np.all(inverse_far >= -far_slack(float(np.finfo(dtype).eps), a, b, z_far)))
+                and np.all(inverse_far < inverse_near)
+            )
+    if not plain:  # the element-wise checks name the matrix (or accept what the bounds could not)
+        terms = [np.reshape(v, -1) for v in checked()]
+        m00, m01, m02, m11, m12 = terms[:5]
+        np.copyto(out[5], terms[5])
+        np.copyto(out[6], terms[6])
+    else:
+        np.divide(1, inverse_near, out=out[5])
+        if lowest > 0:
+            np.divide(1, inverse_far, out=out[6])
+        else:
+            from ._backend import reciprocal
+
+            np.copyto(out[6], reciprocal(np, np.where(inverse_far > 0, inverse_far, 0.0)))
+    fx, fy, cx, cy, skew = out[:5]
+    np.multiply(m00, w, out=fx)  # camera_from_terms: m00 w / 2, m11 h / 2, ...
+    fx /= 2
+    np.multiply(m11, h, out=fy)
+    fy /= 2
+    np.subtract(1, m02, out=cx)  # w (1 - m02) / 2 - offset
+    cx *= w
+    cx /= 2
+    cx -= offset
+    np.add(1, m12, out=cy)  # h (1 + m12) / 2 - offset
+    cy *= h
+    cy /= 2
+    cy -= offset
+    np.multiply(m01, w, out=skew)  # 0.0 - m01 w / 2
+    skew /= 2
+    np.subtract(0.0, skew, out=skew)

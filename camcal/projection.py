@@ -24,7 +24,7 @@ import numpy as np
 
 from ._backend import SCALAR_TYPES, Array, as_python, coerce, dask_blocks, in_blocks, is_dask
 from ._checks import check_instance, check_intrinsics, check_near_far, check_rule, check_shape
-from ._kernels import plane_terms, projection_into
+from ._kernels import flat, matrix_terms_into, plane_terms, projection_into
 from ._perspective import (
     PRESET_SIGNS,
     PerspectiveTerms,
@@ -231,8 +231,12 @@ def intrinsics_from_projection(
                 terms.far,
             )
     offset = 0.5 - pixel_centre_offset(pixel_convention)
-    _, (P, w, h) = coerce([P, width, height], ["P", "width", "height"])
+    xp, (P, w, h) = coerce([P, width, height], ["P", "width", "height"])
     check_shape(P, (4, 4), "P")
+    if xp is np:
+        fx, fy, cx, cy, skew, near, far = _intrinsics_numpy(P, w, h, offset, space)
+        K = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew)
+        return K, as_python(near), as_python(far)
 
     def block(P: Array, w: Array, h: Array) -> tuple[Array, ...]:
         _, t = perspective_terms(P, space)
@@ -241,6 +245,24 @@ def intrinsics_from_projection(
     fx, fy, cx, cy, skew, near, far = in_blocks(block, [P, w, h], tails=[2, 0, 0])
     K = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew)
     return K, as_python(near), as_python(far)
+
+
+def _intrinsics_numpy(P: Any, w: Any, h: Any, offset: float, space: ClipSpace) -> tuple[Any, ...]:
+    """``(fx, fy, cx, cy, skew, near, far)`` of numpy matrices ``P``, in cache-sized blocks
+    written into the outputs (:func:`camcal._kernels.matrix_terms_into`)."""
+
+    def block(P: np.ndarray, w: np.ndarray, h: np.ndarray, out: tuple[np.ndarray, ...] | None = None) -> Any:
+        batch = np.broadcast_shapes(P.shape[:-2], w.shape, h.shape)
+        target = out if out is not None else tuple(np.empty(math.prod(batch), dtype=P.dtype) for _ in range(7))
+        def checked() -> PerspectiveTerms:
+            terms = perspective_terms(P, space)[1]
+            return PerspectiveTerms(*(np.broadcast_to(v, batch) for v in terms))
+
+        if math.prod(batch):
+            matrix_terms_into(target, flat(P, batch, (4, 4)), flat(w, batch), flat(h, batch), offset, space, checked)
+        return tuple(v.reshape(batch) for v in target)
+
+    return in_blocks(block, [P, w, h], tails=[2, 0, 0], output_tail=(), outputs=7)
 
 
 def frustum_from_intrinsics(K: Intrinsics, near: Any, far: Any, *, pixel_convention: str = "opencv") -> Frustum:

@@ -16,7 +16,7 @@ import numpy as np
 
 from ._backend import Array, in_blocks
 from ._checks import ROTATION_TOLERANCE, check_near_far, check_rotation, check_shape
-from ._kernels import plane_terms, view_projection_into
+from ._kernels import flat, plane_terms, view_projection_into
 from ._perspective import depth_row, depth_row_scalar, perspective_entries
 from .conventions import ClipSpace, clip_space
 from .intrinsics import Intrinsics
@@ -106,24 +106,16 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array]) -> Array:
         depth = shared if shared is not None else plane_terms(n, f, space)
         if count == 0:
             return np.zeros((*batch, 4, 4), dtype=R.dtype)
-        flat = [v if v.shape in ((), (count,)) else _flat(v, batch) for v in (*camera, *depth)]
-        R, t = _flat(R, batch, (3, 3)), _flat(t, batch, (3,))
+        given = [flat(v, batch) for v in (*camera, *depth)]
+        given_R = R
+        R, t = flat(R, batch, (3, 3)), flat(t, batch, (3,))
         target = np.empty((count, 4, 4), dtype=R.dtype) if out is None else out
-        view_projection_into(target, tuple(flat[:7]), (flat[7], flat[8]), R, t, space)
+        view_projection_into(
+            target, tuple(given[:7]), (given[7], given[8]), R, t, space, lambda: check_rotation(np, given_R)
+        )
         return target.reshape(*batch, 4, 4)
 
     return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4))
-
-
-def _flat(value: np.ndarray, batch: tuple[int, ...], tail: tuple[int, ...] = ()) -> np.ndarray:
-    """``value`` ``(*, *tail)`` broadcast to ``(*batch, *tail)``, batch axes flattened into
-    one (a single camera value as a 0-d array)."""
-    count = math.prod(batch)
-    if value.shape == (count, *tail):
-        return value
-    if not tail and value.size == 1:
-        return value.reshape(())
-    return np.broadcast_to(value, (*batch, *tail)).reshape(count, *tail)
 
 
 def view_projection_rows(p: tuple[Any, ...], v0: Any, v1: Any, v2: Any) -> tuple[Any, Any, Any, Any]:

@@ -150,13 +150,13 @@ def test_an_error_in_a_block_names_the_whole_batch_index_without_a_second_pass(m
     P = np.broadcast_to(camcal.projection_from_intrinsics(K, 0.1, 100.0), (3, 40000, 4, 4)).copy()
     P[2, 12345, 3, 0] = 0.25
     calls = []
-    original = projection.perspective_terms
+    original = projection.matrix_terms_into
 
-    def counting(block, *args, **kwargs):
+    def counting(out, block, *args, **kwargs):
         calls.append(block.shape[0])
-        return original(block, *args, **kwargs)
+        return original(out, block, *args, **kwargs)
 
-    monkeypatch.setattr(projection, "perspective_terms", counting)
+    monkeypatch.setattr(projection, "matrix_terms_into", counting)
     with pytest.raises(camcal.CamcalError, match=r"P\[3, 0\] must be zero .*; got P\[2, 12345\]\[3, 0\] = "):
         camcal.intrinsics_from_projection(P, 640, 480)
     # evaluated block by block up to the failing one, and not again
