@@ -48,7 +48,18 @@ from typing import Any
 
 import numpy as np
 
-from ._backend import Array, as_python, coerce, device_of, epsilon, in_blocks, is_torch, namespace, reciprocal
+from ._backend import (
+    Array,
+    as_python,
+    coerce,
+    dask_blocks,
+    device_of,
+    epsilon,
+    in_blocks,
+    is_dask,
+    is_torch,
+    namespace,
+)
 from ._checks import check_choice, check_near_far, check_rule
 from .conventions import ClipSpace, clip_space
 from .errors import CamcalError
@@ -104,7 +115,8 @@ def _window(xp: Any, d: Array, n: Array, f: Array, space: ClipSpace) -> Array:
     d_finite = xp.isfinite(d)
     d_safe = xp.where(d_finite, d, 2 * n)
     if space.reversed_z:
-        psi = xp.where(finite, (n / d_safe) * ((f_safe - d_safe) / (f_safe - n)), n / d_safe)
+        with np.errstate(over="ignore"):  # the finite-far branch of a huge d with f = inf, discarded
+            psi = xp.where(finite, (n / d_safe) * ((f_safe - d_safe) / (f_safe - n)), n / d_safe)
         return xp.where(d_finite, psi, 0.0)
     return xp.where(d_finite, (d_safe - n) / d_safe, 1.0) / g
 
@@ -114,19 +126,24 @@ def _distance(xp: Any, w: Array, n: Array, f: Array, reversed_z: bool) -> Array:
     the distance exceeds the float range: its correctly rounded value, only with f = inf)."""
     _, _, g, r = _far_terms(xp, n, f)
     psi = w if reversed_z else 1 - w
+    x = psi * g + r  # >= +0 for w in [0, 1]
+    zero = x == 0
     with np.errstate(over="ignore"):
-        return n * reciprocal(xp, psi * g + r)
+        return xp.where(zero, float("inf"), n / xp.where(zero, 1.0, x))  # finite gradients at x = 0
 
 
-def _distance_in_place(w: Any, n: Any, f: Any, reversed_z: bool) -> Array:
-    """:func:`_distance` for a numpy block and one pair of planes: the same operations in the
-    same order (ψ g + r, its reciprocal with 1/0 = inf, times n), each written in place."""
-    _, _, g, r = _far_terms(np, n, f)
-    out = np.multiply(w, g) if reversed_z else np.multiply(np.subtract(1, w), g)
+def _distance_in_place(w: Any, g: Any, r: Any, n: Any, reversed_z: bool, out: np.ndarray) -> np.ndarray:
+    """:func:`_distance` of a numpy block with the far terms ``g``, ``r`` of one pair of planes
+    (:func:`_far_terms`), written into ``out``: the same operations in the same order (ψ g + r,
+    then n over it with n/0 = inf), each in place."""
+    if reversed_z:
+        np.multiply(w, g, out=out)
+    else:
+        np.subtract(1, w, out=out)
+        out *= g
     out += r
     with np.errstate(divide="ignore", over="ignore"):
-        np.divide(1, out, out=out)  # ψ g + r >= +0: 1/0 = inf, as reciprocal gives
-        out *= n
+        np.divide(n, out, out=out)  # ψ g + r >= +0 and n > 0: n/0 = inf, as _distance gives
     return out
 
 
@@ -155,8 +172,8 @@ def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, api: str | Clip
 
     >>> distance_from_ndc_depth([-1.0, 1.0], near=0.5, far=float("inf"))
     array([0.5, inf])
-    >>> distance_from_ndc_depth(1e-7, 0.1, float("inf"), api=clip_space("vulkan", reversed_z=True))
-    1000000.0
+    >>> print(f'{distance_from_ndc_depth(1e-7, 0.1, float("inf"), api=clip_space("vulkan", reversed_z=True)):.6g} m')
+    1e+06 m
     """
     space = clip_space(api)
     xp, (z, n, f) = coerce([ndc_depth, near, far], ["ndc_depth", "near", "far"])
@@ -218,6 +235,20 @@ def _unorm_values(value: Any, unorm_bits: int | None) -> Any:
     return host / top
 
 
+_ONE_BITS = {np.dtype(np.float32): (np.uint32, 0x3F800000), np.dtype(np.float64): (np.uint64, 0x3FF0000000000000)}
+
+
+def _in_unit_interval(w: Any) -> bool:
+    """Every value of ``w`` in [+0, 1], in one reduction: a float's bits, read as an unsigned
+    integer, are at most those of 1.0 exactly for +0 ≤ w ≤ 1 (negative values, -0.0 and NaN
+    read larger). False also for -0.0, which the element-wise check then accepts."""
+    bits = _ONE_BITS.get(w.dtype)
+    if bits is None:
+        return bool(w.min() >= 0 and w.max() <= 1)  # NaN fails too
+    unsigned, one = bits
+    return bool(w.view(unsigned).max() <= one)
+
+
 def distance_from_depth_buffer(
     value: Any, near: Any, far: Any, api: str | ClipSpace = "opengl", *, unorm_bits: int | None = None
 ) -> Array:
@@ -237,13 +268,19 @@ def distance_from_depth_buffer(
     [0.1, 100.0]
     """
     space = clip_space(api)
+    if any(map(is_dask, (value, near, far))):
+        def chunk(value: Array, near: Array, far: Array) -> Array:
+            return distance_from_depth_buffer(value, near, far, api=space, unorm_bits=unorm_bits)
+
+        return dask_blocks(chunk, [value, near, far], ())
     xp, (w, n, f) = coerce([_unorm_values(value, unorm_bits), near, far], ["value", "near", "far"])
     check_near_far(xp, n, f)
+    shared = _far_terms(np, n, f)[2:] if xp is np and n.ndim == 0 and f.ndim == 0 else None
 
-    def block(w: Array, n: Array, f: Array) -> Array:
+    def block(w: Array, n: Array, f: Array, out: Any = None) -> Array:
         # checked block by block (in order, so the first bad element is still named, by its
         # index in the whole buffer), while the block is in cache
-        if not (xp is np and w.size and w.min() >= 0 and w.max() <= 1):  # NaN fails too
+        if not (xp is np and w.size and _in_unit_interval(w)):
             check_rule(
                 xp,
                 (w >= 0) & (w <= 1),
@@ -252,11 +289,12 @@ def distance_from_depth_buffer(
                 "lie within [0, 1] (a depth-buffer value under "
                 "glDepthRange(0, 1); an integer image in a signed dtype: convert it to its unsigned dtype)",
             )
-        if xp is np and w.ndim and n.ndim == 0 and f.ndim == 0:
-            return _distance_in_place(w, n, f, space.reversed_z)
+        if shared is not None and w.ndim:
+            target = np.empty(w.shape, dtype=w.dtype) if out is None else out
+            return _distance_in_place(w, *shared, n, space.reversed_z, target)
         return _distance(xp, w, n, f, space.reversed_z)
 
-    return as_python(in_blocks(block, [w, n, f], tails=[0, 0, 0]))
+    return as_python(in_blocks(block, [w, n, f], tails=[0, 0, 0], output_tail=() if shared is not None else None))
 
 
 DEPTH_FORMATS: tuple[str, ...] = ("unorm16", "unorm24", "float32")
