@@ -44,6 +44,7 @@ integer array is a unorm buffer (docs/conventions.md, "Depth").
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -76,6 +77,17 @@ __all__ = [
 RANGE_SLACK_ULPS = 4
 """A distance up to this many ulps outside [near, far] (rounding in the caller's own
 arithmetic) still has a depth-buffer value: the one of the plane, clamped into [0, 1]."""
+
+
+def _lazy(function: Callable[..., Array], values: list[Any], **options: Any) -> Any:
+    """``function(*values, **options)`` of dask arrays: a lazy dask array of the values'
+    broadcast shape, evaluated chunk by chunk on numpy blocks (each validated as a numpy
+    batch: :func:`camcal._backend.dask_blocks`)."""
+
+    def chunk(*given: Any) -> Array:
+        return np.asarray(function(*given, **options))
+
+    return dask_blocks(chunk, values, ())
 
 
 def _planes(distance: Any, near: Any, far: Any, name: str, *, in_range: bool) -> tuple[Any, Array, Array, Array]:
@@ -147,7 +159,7 @@ def _distance_in_place(w: Any, g: Any, r: Any, n: Any, reversed_z: bool, out: np
     return out
 
 
-def ndc_depth_from_distance(distance: Any, near: Any, far: Any, api: str | ClipSpace = "opengl") -> Array:
+def ndc_depth_from_distance(distance: Any, near: Any, far: Any, *, api: str | ClipSpace = "opengl") -> Array:
     """NDC z of points at eye ``distance`` (any shape, broadcast with near, far).
 
     For ``api="opengl"`` the near and far clip planes correspond to NDC z of -1 and +1
@@ -159,11 +171,13 @@ def ndc_depth_from_distance(distance: Any, near: Any, far: Any, api: str | ClipS
     array([-1.        ,  0.33333333,  1.        ])
     """
     space = clip_space(api)
+    if any(map(is_dask, (distance, near, far))):
+        return _lazy(ndc_depth_from_distance, [distance, near, far], api=space)
     xp, d, n, f = _planes(distance, near, far, "distance", in_range=False)
     return as_python(space.ndc_depth_from_window(_window(xp, d, n, f, space)))
 
 
-def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, api: str | ClipSpace = "opengl") -> Array:
+def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, *, api: str | ClipSpace = "opengl") -> Array:
     """Eye distance of NDC z ``ndc_depth``: the inverse of :func:`ndc_depth_from_distance`.
 
     ``ndc_depth`` must lie in the clip space's NDC depth range ([-1, 1] or [0, 1]); the value
@@ -176,6 +190,8 @@ def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, api: str | Clip
     1e+06 m
     """
     space = clip_space(api)
+    if any(map(is_dask, (ndc_depth, near, far))):
+        return _lazy(distance_from_ndc_depth, [ndc_depth, near, far], api=space)
     xp, (z, n, f) = coerce([ndc_depth, near, far], ["ndc_depth", "near", "far"])
     check_near_far(xp, n, f)
     low = -1.0 if space.depth_range == "negative_one_to_one" else 0.0
@@ -185,7 +201,7 @@ def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, api: str | Clip
     return as_python(_distance(xp, space.window_depth_from_ndc(z), n, f, space.reversed_z))
 
 
-def depth_buffer_from_distance(distance: Any, near: Any, far: Any, api: str | ClipSpace = "opengl") -> Array:
+def depth_buffer_from_distance(distance: Any, near: Any, far: Any, *, api: str | ClipSpace = "opengl") -> Array:
     """Depth-buffer value in [0, 1] (glDepthRange(0, 1), the default everywhere) at ``distance``.
 
     ``distance`` must lie within [near, far] (a point outside is clipped; a few ulps of
@@ -196,6 +212,8 @@ def depth_buffer_from_distance(distance: Any, near: Any, far: Any, api: str | Cl
     0.0
     """
     space = clip_space(api)
+    if any(map(is_dask, (distance, near, far))):
+        return _lazy(depth_buffer_from_distance, [distance, near, far], api=space)
     xp, d, n, f = _planes(distance, near, far, "distance", in_range=True)
     return as_python(xp.clip(_window(xp, d, n, f, space), 0.0, 1.0))
 
@@ -250,7 +268,7 @@ def _in_unit_interval(w: Any) -> bool:
 
 
 def distance_from_depth_buffer(
-    value: Any, near: Any, far: Any, api: str | ClipSpace = "opengl", *, unorm_bits: int | None = None
+    value: Any, near: Any, far: Any, *, api: str | ClipSpace = "opengl", unorm_bits: int | None = None
 ) -> Array:
     """Metric eye distance of depth-buffer values (e.g. a whole read-back depth image).
 
@@ -269,10 +287,7 @@ def distance_from_depth_buffer(
     """
     space = clip_space(api)
     if any(map(is_dask, (value, near, far))):
-        def chunk(value: Array, near: Array, far: Array) -> Array:
-            return distance_from_depth_buffer(value, near, far, api=space, unorm_bits=unorm_bits)
-
-        return dask_blocks(chunk, [value, near, far], ())
+        return _lazy(distance_from_depth_buffer, [value, near, far], api=space, unorm_bits=unorm_bits)
     xp, (w, n, f) = coerce([_unorm_values(value, unorm_bits), near, far], ["value", "near", "far"])
     check_near_far(xp, n, f)
     shared = _far_terms(np, n, f)[2:] if xp is np and n.ndim == 0 and f.ndim == 0 else None
@@ -312,7 +327,7 @@ def _buffer_step(xp: Any, w: Array, depth_format: str) -> Array:
 
 
 def depth_resolution(
-    distance: Any, near: Any, far: Any, depth_format: str = "unorm24", api: str | ClipSpace = "opengl"
+    distance: Any, near: Any, far: Any, depth_format: str = "unorm24", *, api: str | ClipSpace = "opengl"
 ) -> Array:
     """The smallest eye-distance difference the depth buffer resolves at ``distance``.
 
@@ -331,6 +346,8 @@ def depth_resolution(
     """
     space = clip_space(api)
     name = check_choice(depth_format, "depth_format", DEPTH_FORMATS)
+    if any(map(is_dask, (distance, near, far))):
+        return _lazy(depth_resolution, [distance, near, far, name], api=space)
     xp, d, n, f = _planes(distance, near, far, "distance", in_range=True)
     _, _, g, _ = _far_terms(xp, n, f)
     # 1/|dw/dd| = (1/n - 1/f) d² = (g/n) d², written so that it overflows only with the result

@@ -261,10 +261,12 @@ class DistortedRender:
         :func:`~camcal.distance_from_depth_buffer`), and along the ray r, z = z_face · r_z / (R r)_z.
         """
         atlas = np.asarray(self.atlas(depth_buffer), dtype=np.float64)
-        face_z = np.asarray(distance_from_depth_buffer(atlas, self.near, self.far, self.clip_space), dtype=np.float64)
+        face_z = np.asarray(
+            distance_from_depth_buffer(atlas, self.near, self.far, api=self.clip_space), dtype=np.float64
+        )
         w = self.warp(atlas, depth=face_z)
         z_face = np.asarray(
-            distance_from_depth_buffer(np.where(self.valid, w, 0.5), self.near, self.far, self.clip_space),
+            distance_from_depth_buffer(np.where(self.valid, w, 0.5), self.near, self.far, api=self.clip_space),
             dtype=np.float64,
         )
         rotations = np.stack([f.rotation for f in self.faces])[np.maximum(self.face, 0)]

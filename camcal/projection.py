@@ -211,7 +211,9 @@ def intrinsics_from_projection(
     homogeneous scale. Raises :class:`CamcalError` for a matrix not of this form: non-zero
     entries that no pinhole camera produces, a wrong bottom row, non-positive focal terms,
     near/far not positive and ordered. The far plane's relative error is about
-    eps · far/near (it sits in 1 - n/f); reversed-Z matrices recover it to a few ulp.
+    eps · far/near (it sits in 1 - n/f); reversed-Z matrices recover it to a few ulp. With a
+    dask array ``P`` (or sizes) the fields of ``K``, near and far are lazy dask arrays,
+    computed chunk by chunk (:func:`camcal._backend.dask_blocks`).
 
     >>> P = projection_from_intrinsics(Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480), 0.1, 10.0)
     >>> K, near, far = intrinsics_from_projection(P, 640, 480)
@@ -230,6 +232,8 @@ def intrinsics_from_projection(
                 terms.near,
                 terms.far,
             )
+    if any(map(is_dask, (P, width, height))):
+        return _intrinsics_dask(P, width, height, pixel_convention, space)
     offset = 0.5 - pixel_centre_offset(pixel_convention)
     xp, (P, w, h) = coerce([P, width, height], ["P", "width", "height"])
     check_shape(P, (4, 4), "P")
@@ -245,6 +249,20 @@ def intrinsics_from_projection(
     fx, fy, cx, cy, skew, near, far = in_blocks(block, [P, w, h], tails=[2, 0, 0])
     K = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew)
     return K, as_python(near), as_python(far)
+
+
+def _intrinsics_dask(P: Any, width: Any, height: Any, pixel_convention: str, space: ClipSpace) -> tuple[Any, ...]:
+    """:func:`intrinsics_from_projection` of dask arrays: lazy arrays of the seven values,
+    computed chunk by chunk (each chunk is validated as a numpy batch)."""
+
+    def chunk(P: Array, w: Array, h: Array) -> Array:
+        K, near, far = intrinsics_from_projection(P, w, h, pixel_convention=pixel_convention, api=space)
+        values = np.broadcast_arrays(K.fx, K.fy, K.cx, K.cy, K.skew, near, far)
+        return np.stack(values, axis=-1)
+
+    values = dask_blocks(chunk, [P, width, height], (7,), tails=[2, 0, 0])
+    fx, fy, cx, cy, skew, near, far = (values[..., i] for i in range(7))
+    return Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew), near, far
 
 
 def _intrinsics_numpy(P: Any, w: Any, h: Any, offset: float, space: ClipSpace) -> tuple[Any, ...]:

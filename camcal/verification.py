@@ -97,7 +97,7 @@ def _count(value: Any, name: str, low: int, high: int | None) -> int:
 
 
 def synthetic_points(
-    K: Intrinsics, near: float, far: float, count: int = 1000, seed: int = 0, pixel_convention: str = "opencv"
+    K: Intrinsics, near: float, far: float, count: int = 1000, seed: int = 0, *, pixel_convention: str = "opencv"
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(points (N, 3), pixels (N, 2))``: OpenCV-frame points inside the frustum (strictly,
     unless near and far are a few ulps apart) and the pixels (in ``pixel_convention``) that
@@ -202,7 +202,7 @@ def verify(
         ):
             raise CamcalError(f"{name} must be a finite number >= 0; got {name} = {value!r}")
     points, seed = _count(points, "points", 0, MAX_POINTS), _count(seed, "seed", 0, None)
-    pts, truth = synthetic_points(K, near, far, points, seed, pixel_convention)
+    pts, truth = synthetic_points(K, near, far, points, seed, pixel_convention=pixel_convention)
     errors: dict[str, float] = {}
     skipped: dict[str, str] = {}
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ._backend import Array, in_blocks
+from ._backend import Array, dask_blocks, in_blocks, is_dask
 from ._checks import ROTATION_TOLERANCE, check_near_far, check_rotation, check_shape
 from ._kernels import flat, plane_terms, view_projection_into
 from ._perspective import depth_row, depth_row_scalar, perspective_entries
@@ -43,7 +43,8 @@ def view_projection_from_camera(
     ``R`` ``(*, 3, 3)`` and ``t`` ``(*, 3)`` are OpenCV extrinsics (world → camera, as
     ``cv2.solvePnP`` and ``cv2.Rodrigues`` give them); they broadcast with the fields of
     ``K`` and with near, far. V's last row is [0, 0, 0, 1], so M = P[:, :3] · V[:3] plus
-    P's last column added to M's.
+    P's last column added to M's. With dask arrays among the inputs the result is a lazy dask
+    array, converted chunk by chunk (:func:`camcal._backend.dask_blocks`).
     For ``api="opengl"`` the near and far clip planes correspond to NDC z of -1 and +1
     respectively (OpenGL clip volume definition).
 
@@ -60,6 +61,16 @@ def view_projection_from_camera(
         if result is not None:
             return result
     space = clip_space(api)
+    values = [K.fx, K.fy, K.cx, K.cy, K.width, K.height, K.skew, near, far, R, t] if type(K) is Intrinsics else []
+    if any(map(is_dask, values)):
+
+        def chunk(*given: Array) -> Array:
+            fx, fy, cx, cy, w, h, s, n, f, R, t = given
+            return view_projection_from_camera(
+                Intrinsics(fx, fy, cx, cy, w, h, s), R, t, n, f, pixel_convention=pixel_convention, api=space
+            )
+
+        return dask_blocks(chunk, values, (4, 4), tails=[0] * 9 + [2, 1])
     xp, arrays = camera_arrays(K, near, far, pixel_convention, ("R", R), ("t", t))
     check_shape(arrays[-2], (3, 3), "R")
     check_shape(arrays[-1], (3,), "t")

@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         if not np.all((buffer >= 0) & (buffer <= 1)):
             bad = float(buffer[~((buffer >= 0) & (buffer <= 1))][0])
             raise camcal.CamcalError(f"--buffer values must lie in [0, 1] (glDepthRange(0, 1)); got {bad!r}")
-        distance = np.asarray(camcal.distance_from_depth_buffer(buffer, args.near, args.far, space), dtype=float)
+        distance = np.asarray(camcal.distance_from_depth_buffer(buffer, args.near, args.far, api=space), dtype=float)
     else:
         distance = np.array(args.distance)
         if not np.all(np.isfinite(distance) & (distance > 0)):
@@ -80,10 +80,10 @@ def run(args: argparse.Namespace) -> int:
                 f"--distance values must lie within [--near, --far] = [{args.near!r}, "
                 f"{args.far!r}] (a point outside is clipped: no depth-buffer value); got {bad!r}"
             )
-        buffer = np.asarray(camcal.depth_buffer_from_distance(distance, args.near, args.far, space), dtype=float)
+        buffer = np.asarray(camcal.depth_buffer_from_distance(distance, args.near, args.far, api=space), dtype=float)
     resolution = np.asarray(
         camcal.depth_resolution(
-            np.where(np.isfinite(distance), distance, args.near), args.near, args.far, args.depth_format, space
+            np.where(np.isfinite(distance), distance, args.near), args.near, args.far, args.depth_format, api=space
         ),
         dtype=float,
     )

@@ -241,7 +241,7 @@ def run(args: argparse.Namespace, space: camcal.ClipSpace) -> int:
             f"--input {source}: {bad} of {image.size} {depth_format} values lie outside [0, 1] "
             f"(first at {_first_bad(image, valid)}); pass --mask-invalid to write them as no depth"
         )
-    linear = camcal.distance_from_depth_buffer(np.where(valid, w, 0.0), args.near, args.far, space)
+    linear = camcal.distance_from_depth_buffer(np.where(valid, w, 0.0), args.near, args.far, api=space)
     distance = np.asarray(linear, dtype=np.float64)
     distance = np.where(valid, distance, np.nan)
     statement = write_image(target, distance)

@@ -23,14 +23,14 @@ SPACES = [camcal.clip_space(api, depth_range=d, reversed_z=r)
 def test_distance_to_buffer_to_distance_and_agreement_with_the_matrix(space, near, ratio, s):
     far = near * ratio
     d = near * (1 + s * (min(ratio, 1e5) - 1))
-    w = camcal.depth_buffer_from_distance(d, near, far, space)
+    w = camcal.depth_buffer_from_distance(d, near, far, api=space)
     assert 0 <= w <= 1
-    assert camcal.distance_from_depth_buffer(w, near, far, space) == pytest.approx(d, rel=1e-9 * max(1, d / near))
+    assert camcal.distance_from_depth_buffer(w, near, far, api=space) == pytest.approx(d, rel=1e-9 * max(1, d / near))
     K = camcal.Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)
     P = camcal.projection_from_intrinsics(K, near, far, api=space)
     forward = -1.0 if space.handedness == "right" else 1.0
     clip = P @ np.array([0.0, 0.0, forward * d, 1.0])
-    assert clip[2] / clip[3] == pytest.approx(camcal.ndc_depth_from_distance(d, near, far, space), abs=1e-12)
+    assert clip[2] / clip[3] == pytest.approx(camcal.ndc_depth_from_distance(d, near, far, api=space), abs=1e-12)
 
 
 def test_depth_image_is_converted_at_once():
@@ -50,12 +50,12 @@ def test_unorm_resolution_matches_quantization(fmt, bits, space):
     levels = 2**bits - 1
     checked = 0
     for d in (0.3, 1.0, 5.0, 20.0, 50.0):
-        step = camcal.depth_resolution(d, near, far, fmt, space)
+        step = camcal.depth_resolution(d, near, far, fmt, api=space)
         k = min(40, int(0.02 * d / step))
         if k < 8:
             continue
         distances = np.linspace(d - k * step / 2, d + k * step / 2, 20001)
-        codes = np.round(np.asarray(camcal.depth_buffer_from_distance(distances, near, far, space)) * levels)
+        codes = np.round(np.asarray(camcal.depth_buffer_from_distance(distances, near, far, api=space)) * levels)
         assert k - 2 <= len(np.unique(codes)) <= k + 2
         checked += 1
     assert checked >= 2
@@ -66,19 +66,19 @@ def test_unorm_resolution_matches_quantization(fmt, bits, space):
 def test_float32_resolution_matches_quantization(space):
     near, far = 0.1, 1000.0
     for d in (1.0, 10.0, 100.0):
-        step = camcal.depth_resolution(d, near, far, "float32", space)
+        step = camcal.depth_resolution(d, near, far, "float32", api=space)
         distances = np.linspace(d - 20 * step, d + 20 * step, 20001)
-        values = np.asarray(camcal.depth_buffer_from_distance(distances, near, far, space)).astype(np.float32)
+        values = np.asarray(camcal.depth_buffer_from_distance(distances, near, far, api=space)).astype(np.float32)
         assert 36 <= len(np.unique(values)) <= 44
 
 
 def test_reversed_float_depth_keeps_relative_resolution_and_forward_does_not():
     near, far = 0.1, 1e4
     reversed_z = camcal.clip_space("vulkan", reversed_z=True)
-    relative = [camcal.depth_resolution(d, near, far, "float32", reversed_z) / d for d in (1.0, 100.0, 1000.0)]
+    relative = [camcal.depth_resolution(d, near, far, "float32", api=reversed_z) / d for d in (1.0, 100.0, 1000.0)]
     assert max(relative) / min(relative) < 4
     assert max(relative) < 1e-6
-    forward = [camcal.depth_resolution(d, near, far, "float32", "vulkan") / d for d in (1.0, 100.0, 1000.0)]
+    forward = [camcal.depth_resolution(d, near, far, "float32", api="vulkan") / d for d in (1.0, 100.0, 1000.0)]
     assert forward[-1] / forward[0] > 100
 
 
@@ -93,16 +93,16 @@ def test_torch_keeps_dtype_device_and_gradients():
     torch = pytest.importorskip("torch")
     space = camcal.clip_space("vulkan", reversed_z=True)
     d = torch.tensor([0.5, 2.0, 1e6], dtype=torch.float64, requires_grad=True)
-    w = camcal.depth_buffer_from_distance(d, 0.1, math.inf, space)
+    w = camcal.depth_buffer_from_distance(d, 0.1, math.inf, api=space)
     assert w.dtype == torch.float64
     assert torch.allclose(w, 0.1 / d)
     w.sum().backward()
     assert torch.allclose(d.grad, -0.1 / d.detach() ** 2)
     buffer = torch.tensor([1.0, 0.5, 1e-30], dtype=torch.float32)
-    back = camcal.distance_from_depth_buffer(buffer, 0.1, math.inf, space)
+    back = camcal.distance_from_depth_buffer(buffer, 0.1, math.inf, api=space)
     assert back.dtype == torch.float32
     assert back[2].item() == pytest.approx(1e29, rel=1e-6)
-    ndc = camcal.ndc_depth_from_distance(torch.tensor([0.1, 100.0]), 0.1, 100.0, "opengl")
+    ndc = camcal.ndc_depth_from_distance(torch.tensor([0.1, 100.0]), 0.1, 100.0, api="opengl")
     assert ndc.tolist() == pytest.approx([-1.0, 1.0])
 
 
@@ -117,7 +117,7 @@ OUT_OF_RANGE = [
      "at most 16777215"),
     (lambda: camcal.distance_from_depth_buffer(0.5, 0.1, 10.0, unorm_bits=16), "unsigned integer depth buffer"),
     (lambda: camcal.distance_from_ndc_depth(-1.5, 0.1, 10.0), r"ndc_depth must lie within \[-1, 1\]"),
-    (lambda: camcal.distance_from_ndc_depth(-0.5, 0.1, 10.0, "vulkan"), r"within \[0, 1\]"),
+    (lambda: camcal.distance_from_ndc_depth(-0.5, 0.1, 10.0, api="vulkan"), r"within \[0, 1\]"),
     (lambda: camcal.depth_buffer_from_distance(0.01, 0.1, 10.0), r"distance must lie within \[near, far\].*= 0.01"),
     (lambda: camcal.depth_buffer_from_distance([1.0, 11.0], 0.1, 10.0), r"distance\[1\] = 11.0"),
     (lambda: camcal.depth_resolution(20.0, 0.1, 10.0), r"within \[near, far\]"),
@@ -159,9 +159,9 @@ def test_uint32_buffers_take_their_bit_depth():
 @pytest.mark.parametrize("space", SPACES, ids=[s.name for s in SPACES])
 def test_a_distance_is_never_negative_and_lies_in_near_far(space, w, near, ratio):
     far = near * ratio
-    d = camcal.distance_from_depth_buffer(w, near, far, space)
+    d = camcal.distance_from_depth_buffer(w, near, far, api=space)
     assert near * (1 - 1e-12) <= d <= far * (1 + 1e-12)
-    assert 0.0 <= camcal.depth_buffer_from_distance(min(d, far), near, far, space) <= 1.0
+    assert 0.0 <= camcal.depth_buffer_from_distance(min(d, far), near, far, api=space) <= 1.0
 
 
 def test_distances_a_rounding_outside_the_planes_clamp_to_them():

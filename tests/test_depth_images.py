@@ -32,7 +32,7 @@ def distances(height=9, width=13):
 
 
 def buffer(d, api="opengl"):
-    return np.asarray(camcal.depth_buffer_from_distance(d, NEAR, FAR, api), dtype=np.float64)
+    return np.asarray(camcal.depth_buffer_from_distance(d, NEAR, FAR, api=api), dtype=np.float64)
 
 
 def write_exr(path, data, channel="Z"):

@@ -98,14 +98,14 @@ def test_depth_maps_are_a_few_ulps_times_the_condition_number(api, reversed_z, f
         # depth buffer → distance
         d_exact, bound = _bound(lambda w_, n_, f_: exact.distance_from_window(w_, n_, f_) or Fraction(0), w, n, f, u)
         d_exact = exact.distance_from_window(w, n, f)
-        computed = camcal.distance_from_depth_buffer(np.asarray(w_float), n_float, f_float, space)
+        computed = camcal.distance_from_depth_buffer(np.asarray(w_float), n_float, f_float, api=space)
         _check(computed, d_exact, bound, f"distance_from_depth_buffer({target})")
         # NDC depth → distance
         z_float = cast(space.ndc_depth_from_window(float(w_float)))
         if low <= z_float <= 1:
             z = Fraction(float(z_float))
             _, bound = _bound(lambda z_, n_, f_: exact.distance_from_ndc(z_, n_, f_) or Fraction(0), z, n, f, u)
-            computed = camcal.distance_from_ndc_depth(np.asarray(z_float), n_float, f_float, space)
+            computed = camcal.distance_from_ndc_depth(np.asarray(z_float), n_float, f_float, api=space)
             _check(computed, exact.distance_from_ndc(z, n, f), bound, f"distance_from_ndc_depth({float(z_float)})")
         # distance → depth buffer and NDC depth, at the float nearest the exact distance
         if d_exact is None:
@@ -122,19 +122,19 @@ def test_depth_maps_are_a_few_ulps_times_the_condition_number(api, reversed_z, f
                 value, bound = F(None, n, f), Fraction(0)
             else:
                 value, bound = _bound(F, d, n, f, u)
-            computed = function(np.asarray(d_float), n_float, f_float, space)
+            computed = function(np.asarray(d_float), n_float, f_float, api=space)
             assert np.asarray(computed).dtype == np.dtype(dtype)
             _check(computed, value, bound, f"{function.__name__}({float(d_float)!r})")
 
 
 def test_the_issue_examples():
     reversed_z = camcal.clip_space("vulkan", reversed_z=True)
-    assert camcal.distance_from_ndc_depth(1e-7, 0.1, math.inf, reversed_z) == pytest.approx(1e6, rel=1e-15)
+    assert camcal.distance_from_ndc_depth(1e-7, 0.1, math.inf, api=reversed_z) == pytest.approx(1e6, rel=1e-15)
     near, far = 0.01, 1e4
     exact = Exact(reversed_z)
     for w in (1e-7, 1e-12):
-        d = camcal.distance_from_depth_buffer(w, near, far, reversed_z)
+        d = camcal.distance_from_depth_buffer(w, near, far, api=reversed_z)
         truth = exact.distance_from_window(Fraction(w), Fraction(near), Fraction(far))
         assert abs(Fraction(d) - truth) / truth < 4e-16
-        back = camcal.depth_buffer_from_distance(d, near, far, reversed_z)
+        back = camcal.depth_buffer_from_distance(d, near, far, api=reversed_z)
         assert abs(back - w) / w < 1e-9  # limited by the representable d near far: κ ≈ 1e-6 / w

@@ -90,13 +90,10 @@ CONVENTION_SWITCHES = {"pixel_convention", "api", "layout", "depth_range", "conv
 # the convention is the function's subject, not a switch: clip_space("vulkan"),
 # pixel_centre_offset("corner"), ClipSpace's own fields
 SUBJECT = {"ClipSpace", "clip_space", "pixel_centre_offset"}
-# modules whose keyword-only pass is their owners' (issue 9 depth work; verification)
-PENDING = {"depth_buffer_from_distance", "depth_resolution", "distance_from_depth_buffer", "distance_from_ndc_depth",
-           "ndc_depth_from_distance", "synthetic_points"}
 
 
 def test_convention_switches_are_keyword_only():
-    for name in sorted(set(camcal.__all__) - SUBJECT - PENDING):
+    for name in sorted(set(camcal.__all__) - SUBJECT):
         obj = getattr(camcal, name)
         functions = [obj] if inspect.isfunction(obj) else [
             member for member in vars(obj).values() if inspect.isfunction(member)
