@@ -136,12 +136,14 @@ def _is_float_array(value: object) -> bool:
     return isinstance(value, np.ndarray | np.generic) and np.issubdtype(value.dtype, np.floating)
 
 
-def coerce(values: Sequence[object], names: Sequence[str]) -> tuple[Any, list[Array]]:
+def coerce(values: Sequence[object], names: Sequence[str], *, keep_integers: bool = False) -> tuple[Any, list[Array]]:
     """Convert ``values`` to floating arrays of one namespace, dtype and device.
 
     Returns ``(xp, arrays)``; the arrays are not broadcast against each other. A value that
     is not real-valued numeric raises :class:`CamcalError` naming it (a boolean is not a
-    number: :func:`camcal._checks.check_number_dtype`).
+    number: :func:`camcal._checks.check_number_dtype`). With ``keep_integers``, numpy integer
+    arrays are returned as they are when the common dtype is float64 (a block kernel converts
+    each block while it is in cache: exactly, int → float64, inside its first operation).
 
     >>> xp, (a, b) = coerce([1, np.float32([2.0])], ["a", "b"])
     >>> a.dtype, b.dtype
@@ -166,6 +168,9 @@ def coerce(values: Sequence[object], names: Sequence[str]) -> tuple[Any, list[Ar
         except (TypeError, ValueError):
             host = np.asarray(None)
         check_number_dtype(host.dtype, name, value)
+        if keep_integers and xp is np and dtype == np.float64 and host.ndim and host.dtype.kind in "iu":
+            arrays.append(host)
+            continue
         arrays.append(xp.asarray(host, dtype=dtype, device=device))
     return xp, arrays
 
@@ -201,6 +206,7 @@ def in_blocks(
     output_tail: tuple[int, ...] | None = None,
     *,
     outputs: int = 1,
+    block_bytes: int | None = None,
 ) -> Any:
     """``fn(*arrays)``, evaluated block by block along the flattened batch for large numpy
     batches (the same result, without a pass over main memory per matrix entry).
@@ -213,7 +219,8 @@ def in_blocks(
     without ``out`` returns its result). Arrays of batch size one are passed whole; torch
     tensors are never split (one kernel per op suits the GPU). A :class:`CamcalError` raised
     in a block names the element's index in the whole batch
-    (:func:`camcal._checks.block_offset`).
+    (:func:`camcal._checks.block_offset`). ``block_bytes`` (default :data:`BLOCK_BYTES`)
+    trades the cache against the per-block cost of a kernel of many operations.
     """
     if any(is_torch(a) for a in arrays):
         return fn(*arrays)
@@ -226,7 +233,7 @@ def in_blocks(
     )
     if output_tail is not None:
         row_bytes += outputs * np.result_type(*arrays).itemsize * math.prod(output_tail)
-    rows = max(1024, BLOCK_BYTES // max(row_bytes, 1))
+    rows = max(1024, (BLOCK_BYTES if block_bytes is None else block_bytes) // max(row_bytes, 1))
     if count <= 2 * rows:
         return fn(*arrays)
     flat = []

@@ -255,46 +255,52 @@ def rotation_tolerance(dtype: Any) -> float:
 _ROTATION_BLOCK = 4096  # rotations per block of the numpy test: its rows stay in cache
 
 
-def _extended_rows(R: np.ndarray) -> np.ndarray:
-    """:func:`rotations_plainly_valid`'s ``(3, 5, m)`` rows of ``m`` matrices ``R`` ``(m, 3, 3)``."""
-    rows = np.empty((3, 5, R.shape[0]), dtype=R.dtype)
-    rows[:, :3] = R.transpose(1, 2, 0)
-    rows[:, 3:] = rows[:, :2]
-    return rows
+def _rows(R: np.ndarray) -> np.ndarray:
+    """:func:`rotations_plainly_valid`'s ``(3, 3, m)`` entries of ``m`` matrices ``R`` ``(m, 3, 3)``."""
+    return np.ascontiguousarray(R.transpose(1, 2, 0))
 
 
 def rotations_plainly_valid(r: np.ndarray, tolerance: float) -> bool:
     """True when every matrix of a numpy block is a rotation by :func:`check_rotation`'s
-    rule. ``r`` ``(3, 5, m)`` holds the rows of m matrices as structure of arrays with their
-    first two entries repeated: ``r[i] = [R_i0, R_i1, R_i2, R_i0, R_i1]``. The same arithmetic
-    as the element-wise test, (R_i0 R_j0 + R_i1 R_j1) + R_i2 R_j2 - δ_ij and the determinant
-    r0 · (r1 × r2), with each bound tested by a minimum and a maximum of the block (rounding
-    is monotonic, so max fl(x - 1) = fl(max x - 1)); NaN, inf and overflow fail. False says
-    only "not plainly": :func:`check_rotation` decides and names the matrix.
+    rule. ``r`` ``(3, 3, m)`` holds the entries R[i, k] of m matrices as rows of the block
+    (structure of arrays). The same arithmetic as the element-wise test,
+    (R_i0 R_j0 + R_i1 R_j1) + R_i2 R_j2 - δ_ij and the determinant r0 · (r1 × r2), with each
+    bound tested by a minimum and a maximum of the block (rounding is monotonic, so
+    max fl(x - 1) = fl(max x - 1)); NaN, inf and overflow fail. False says only "not
+    plainly": :func:`check_rotation` decides and names the matrix.
     """
     with np.errstate(all="ignore"):
-        row = r[:, :3]
-        products = np.empty((2, 3, 3, r.shape[-1]), dtype=r.dtype)
-        np.multiply(row, row, out=products[0])  # R_i · R_i, entry by entry
-        np.multiply(row[:2], row[1:], out=products[1, :2])  # R_0 · R_1, R_1 · R_2
-        np.multiply(row[0], row[2], out=products[1, 2])  # R_0 · R_2
-        gram = products[:, :, 0] + products[:, :, 1]
-        gram += products[:, :, 2]
-        diagonal, off = gram
-        if not (
-            diagonal.max() - 1.0 <= tolerance
-            and diagonal.min() - 1.0 >= -tolerance
-            and off.max() <= tolerance
-            and off.min() >= -tolerance
-        ):
+        gram = r[:, 0] * r[:, 0]  # R_i · R_i for the three rows at once
+        term = r[:, 1] * r[:, 1]
+        gram += term
+        np.multiply(r[:, 2], r[:, 2], out=term)
+        gram += term
+        if not (gram.max() - 1.0 <= tolerance and gram.min() - 1.0 >= -tolerance):
             return False
-        # r1 x r2 = [f s - g q, g p - d s, d q - f p] for rows (a, b, c), (d, f, g), (p, q, s);
-        # g p - d s is -(d s - g p) exactly, so the sum is check_rotation's determinant
-        cross = r[1, 1:4] * r[2, 2:5]
-        cross -= r[1, 2:5] * r[2, 1:4]
-        cross *= row[0]
-        det = cross[0] + cross[1]
-        det += cross[2]
+        gram = r[:2, 0] * r[1:, 0]  # R_0 · R_1 and R_1 · R_2
+        term = r[:2, 1] * r[1:, 1]
+        gram += term
+        np.multiply(r[:2, 2], r[1:, 2], out=term)
+        gram += term
+        if not (gram.max() <= tolerance and gram.min() >= -tolerance):
+            return False
+        (a, b, c), (d, f, g), (p, q, s) = r
+        gram = a * p + b * q  # R_0 · R_2
+        gram += c * s
+        if not (gram.max() <= tolerance and gram.min() >= -tolerance):
+            return False
+        # a (f s - g q) - b (d s - g p) + c (d q - f p), with b (g p - d s) = -b (d s - g p) exactly
+        cross = f * s
+        cross -= g * q
+        det = a * cross
+        np.multiply(g, p, out=cross)
+        cross -= d * s
+        cross *= b
+        det += cross
+        np.multiply(d, q, out=cross)
+        cross -= f * p
+        cross *= c
+        det += cross
         return bool(det.min() > 0)
 
 
@@ -316,7 +322,7 @@ def check_rotation(xp: Any, R: Any, name: str = "R") -> None:
     if xp is np and R.size:
         flat = R.reshape(-1, 3, 3)
         if all(
-            rotations_plainly_valid(_extended_rows(flat[i : i + _ROTATION_BLOCK]), tolerance)
+            rotations_plainly_valid(_rows(flat[i : i + _ROTATION_BLOCK]), tolerance)
             for i in range(0, len(flat), _ROTATION_BLOCK)
         ):
             return

@@ -120,12 +120,9 @@ def view_projection_into(
     """
     m = R.shape[0]
     dtype = out.dtype
-    # rows[i] = [t_i, R_i0, R_i1, R_i2, R_i0, R_i1] of every camera: [t_i, R_i] for the
-    # product, R_i with its first two entries repeated for the cross product r1 x r2
-    rows = np.empty((3, 6, m), dtype=dtype)
-    rows[:, 1:4] = R.transpose(1, 2, 0)
+    rows = np.empty((3, 4, m), dtype=dtype)  # rows[i] = [t_i, R_i0, R_i1, R_i2] of every camera
+    rows[:, 1:] = R.transpose(1, 2, 0)
     rows[:, 0] = t.T
-    rows[:, 4:] = rows[:, 1:3]
     if not rotations_plainly_valid(rows[:, 1:], rotation_tolerance(dtype)):
         checked()
     fx, fy, px, py, w, h, s = camera
@@ -141,17 +138,17 @@ def view_projection_into(
     else:
         np.divide(2 * fy, h, out=coefficients[1, 0])
         np.divide(2 * py - h, h, out=coefficients[1, 1])
-    terms = coefficients[:, :, None, :] * rows[None, 1:, :4]  # (2, 2, 4, m): c_ij r_(j+1)
+    terms = coefficients[:, :, None, :] * rows[None, 1:]  # (2, 2, 4, m): c_ij r_(j+1)
     result = np.empty((3, 4, m), dtype=dtype)  # M0, M1, M2 as [M_i3, M_i0, M_i1, M_i2]
-    np.multiply(rows[0, :4], 2 * fx / w, out=result[0])
+    np.multiply(rows[0], 2 * fx / w, out=result[0])
     result[0] += terms[0, 0]
     result[0] += terms[0, 1]
     np.add(terms[1, 0], terms[1, 1], out=result[1])
-    np.multiply(rows[2, :4], a, out=result[2])
+    np.multiply(rows[2], a, out=result[2])
     result[2, 0] += b
     out[:, :3, :3] = result[:, 1:].transpose(2, 0, 1)
     out[:, :3, 3] = result[:, 0].T
-    out[:, 3, :3] = rows[2, 1:4].T
+    out[:, 3, :3] = rows[2, 1:].T
     out[:, 3, 3] = rows[2, 0]
     return out
 

@@ -53,16 +53,20 @@ CAMERA_NAMES = ("fx", "fy", "px", "py", "width", "height", "skew", "near", "far"
 
 
 def camera_arrays(
-    K: Intrinsics, near: Any, far: Any, pixel_convention: str, *extra: tuple[str, Any]
+    K: Intrinsics, near: Any, far: Any, pixel_convention: str, *extra: tuple[str, Any], deferred: bool = False
 ) -> tuple[Any, list[Array]]:
     """``xp, [fx, fy, px, py, width, height, skew, near, far, *extra]`` of camera ``K``, in one
     namespace and dtype, with the principal point measured from the image's edges
-    (p = c + 1/2 - o); ``extra`` are further ``(name, value)`` arguments coerced alongside."""
+    (p = c + 1/2 - o); ``extra`` are further ``(name, value)`` arguments coerced alongside.
+    ``deferred`` leaves numpy's work for a block kernel: ``cx``, ``cy`` as they are (the kernel
+    adds 1/2 - o) and integer arrays unconverted."""
     check_intrinsics(K)
     offset = 0.5 - pixel_centre_offset(pixel_convention)
     names = [*CAMERA_NAMES, *(name for name, _ in extra)]
-    xp, arrays = coerce([K.fx, K.fy, K.cx, K.cy, K.width, K.height, K.skew, near, far, *(v for _, v in extra)], names)
-    arrays[2], arrays[3] = arrays[2] + offset, arrays[3] + offset
+    values = [K.fx, K.fy, K.cx, K.cy, K.width, K.height, K.skew, near, far, *(v for _, v in extra)]
+    xp, arrays = coerce(values, names, keep_integers=deferred)
+    if not (deferred and xp is np):
+        arrays[2], arrays[3] = arrays[2] + offset, arrays[3] + offset
     return xp, arrays
 
 
@@ -160,9 +164,9 @@ def projection_from_intrinsics(
             )
 
         return dask_blocks(chunk, values, (4, 4))
-    xp, arrays = camera_arrays(K, near, far, pixel_convention)
+    xp, arrays = camera_arrays(K, near, far, pixel_convention, deferred=True)
     if xp is np:
-        return _projection_numpy(space, arrays)
+        return _projection_numpy(space, arrays, 0.5 - pixel_centre_offset(pixel_convention))
 
     def block(*values: Array, out: Array | None = None) -> Array:
         return camera_projection_block(xp, space, *values, out=out)
@@ -170,18 +174,21 @@ def projection_from_intrinsics(
     return in_blocks(block, arrays, tails=[0] * len(arrays), output_tail=(4, 4))
 
 
-def _projection_numpy(space: ClipSpace, arrays: list[Array]) -> Array:
-    """:func:`projection_from_intrinsics` of numpy :func:`camera_arrays`, in cache-sized
-    blocks written into the output (:func:`camcal._kernels.projection_into`); planes shared
-    by the whole batch are checked and turned into the depth row once."""
+def _projection_numpy(space: ClipSpace, arrays: list[Array], offset: float) -> Array:
+    """:func:`projection_from_intrinsics` of numpy :func:`camera_arrays` (deferred: ``offset``
+    is 1/2 - o), in cache-sized blocks written into the output
+    (:func:`camcal._kernels.projection_into`); planes shared by the whole batch are checked
+    and turned into the depth row once."""
     n, f = arrays[7], arrays[8]
     shared = plane_terms(n, f, space) if n.size == 1 and f.size == 1 else None
+    dtype = np.result_type(*arrays)
 
     def block(*values: Any, out: np.ndarray | None = None) -> Array:
         if out is None:
-            out = np.zeros((*np.broadcast_shapes(*(v.shape for v in values)), 4, 4), dtype=values[0].dtype)
+            out = np.zeros((*np.broadcast_shapes(*(v.shape for v in values)), 4, 4), dtype=dtype)
         depth = shared if shared is not None else plane_terms(values[7], values[8], space)
-        return projection_into(out, values[:7], depth, space)
+        fx, fy, cx, cy, w, h, s = values[:7]
+        return projection_into(out, (fx, fy, cx + offset, cy + offset, w, h, s), depth, space)
 
     return in_blocks(block, arrays, tails=[0] * len(arrays), output_tail=(4, 4))
 

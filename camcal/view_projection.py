@@ -19,7 +19,7 @@ from ._checks import ROTATION_TOLERANCE, check_near_far, check_rotation, check_s
 from ._kernels import flat, plane_terms, view_projection_into
 from ._perspective import depth_row, depth_row_scalar, perspective_entries
 from .conventions import ClipSpace, clip_space
-from .intrinsics import Intrinsics
+from .intrinsics import Intrinsics, pixel_centre_offset
 from .poses import eye_from_opencv
 from .projection import camera_arrays, camera_terms, scalar_camera
 
@@ -71,11 +71,12 @@ def view_projection_from_camera(
             )
 
         return dask_blocks(chunk, values, (4, 4), tails=[0] * 9 + [2, 1])
-    xp, arrays = camera_arrays(K, near, far, pixel_convention, ("R", R), ("t", t))
+    xp, arrays = camera_arrays(K, near, far, pixel_convention, ("R", R), ("t", t), deferred=True)
     check_shape(arrays[-2], (3, 3), "R")
     check_shape(arrays[-1], (3,), "t")
-    if xp is np:
-        return _view_projection_numpy(space, arrays)
+    if xp is np:  # deferred: cx, cy as given, integer fields unconverted
+        arrays[-2:] = [np.asarray(a, dtype=np.result_type(a, 0.0)) for a in arrays[-2:]]
+        return _view_projection_numpy(space, arrays, 0.5 - pixel_centre_offset(pixel_convention))
     eye_rows = xp.asarray(eye_from_opencv(api=space), dtype=arrays[0].dtype, device=arrays[0].device)[:, None]
     sign, y = space.forward_sign, space.y_sign
 
@@ -103,12 +104,14 @@ def view_projection_from_camera(
     return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4))
 
 
-def _view_projection_numpy(space: ClipSpace, arrays: list[Array]) -> Array:
-    """:func:`view_projection_from_camera` of numpy arrays: in cache-sized blocks written into
-    the output (:func:`camcal._kernels.view_projection_into`), with planes shared by the whole
-    batch checked and turned into the depth row once."""
+def _view_projection_numpy(space: ClipSpace, arrays: list[Array], offset: float) -> Array:
+    """:func:`view_projection_from_camera` of numpy :func:`camcal.projection.camera_arrays`
+    (deferred: ``offset`` is 1/2 - o): in cache-sized blocks written into the output
+    (:func:`camcal._kernels.view_projection_into`), with planes shared by the whole batch
+    checked and turned into the depth row once."""
     n, f = arrays[7], arrays[8]
     shared = plane_terms(n, f, space) if n.size == 1 and f.size == 1 else None
+    dtype = np.result_type(*arrays)
 
     def block(*values: Any, out: np.ndarray | None = None) -> Array:
         *camera, n, f, R, t = values
@@ -116,17 +119,22 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array]) -> Array:
         count = math.prod(batch)
         depth = shared if shared is not None else plane_terms(n, f, space)
         if count == 0:
-            return np.zeros((*batch, 4, 4), dtype=R.dtype)
+            return np.zeros((*batch, 4, 4), dtype=dtype)
+        camera[2], camera[3] = camera[2] + offset, camera[3] + offset
         given = [flat(v, batch) for v in (*camera, *depth)]
         given_R = R
         R, t = flat(R, batch, (3, 3)), flat(t, batch, (3,))
-        target = np.empty((count, 4, 4), dtype=R.dtype) if out is None else out
+        target = np.empty((count, 4, 4), dtype=dtype) if out is None else out
         view_projection_into(
             target, tuple(given[:7]), (given[7], given[8]), R, t, space, lambda: check_rotation(np, given_R)
         )
         return target.reshape(*batch, 4, 4)
 
-    return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4))
+    # a kernel of some sixty operations: blocks of 8192 cameras cut their per-block cost
+    return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4), block_bytes=PV_BLOCK_BYTES)
+
+
+PV_BLOCK_BYTES = 1 << 21
 
 
 def view_projection_rows(p: tuple[Any, ...], v0: Any, v1: Any, v2: Any) -> tuple[Any, Any, Any, Any]:
