@@ -193,9 +193,9 @@ def assemble(
     return out
 
 
-BLOCK_BYTES = 1 << 19
+BLOCK_BYTES = 1 << 20
 """Bytes per block in :func:`in_blocks`, counting the batch-varying inputs and the outputs
-written in place (about 4000 cameras' 4x4 float64 matrices): a block, its temporaries and
+written in place (about 8000 cameras' 4x4 float64 matrices): a block, its temporaries and
 its slice of the output stay in a core's L2 cache."""
 
 

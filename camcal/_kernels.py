@@ -53,18 +53,19 @@ def _write(value: Float, sign: float, out: np.ndarray) -> None:
         np.subtract(0.0, value, out=out)
 
 
-def near_far_ok(n: Float, f: Float) -> bool:
-    """``0 < near < inf`` and ``far > near`` everywhere, as reductions (NaN fails)."""
-    return bool(np.min(n) > 0 and np.max(n) < math.inf and np.all(np.greater(f, n)))
+def near_far_ok(n: np.ndarray, f: np.ndarray) -> bool:
+    """``0 < near < inf`` and ``far > near`` everywhere, as two reductions (NaN fails; a near
+    plane below a far plane is finite)."""
+    return bool(n.min() > 0 and (f > n).all())
 
 
-def plane_terms(n: Float, f: Float, space: ClipSpace) -> tuple[Float, Float]:
+def plane_terms(n: np.ndarray, f: np.ndarray, space: ClipSpace) -> tuple[Float, Float]:
     """:func:`camcal._checks.check_near_far` and :func:`camcal._perspective.depth_row`'s
     ``(A / h, B)`` of near and far (numpy): without ``where`` when every far plane is finite."""
     if not near_far_ok(n, f):
         check_near_far(np, n, f)
     z_near, z_far = space.ndc_depth_near_far
-    if np.max(f) < math.inf:  # every far plane finite: depth_terms as they are
+    if f.max() < math.inf:  # every far plane finite: depth_terms as they are
         span = f - n
         return (z_far * f - z_near * n) / span, (z_near - z_far) * f * n / span
     from ._perspective import depth_row
@@ -239,6 +240,9 @@ def matrix_terms_into(
     cy *= h
     cy /= 2
     cy -= offset
-    np.multiply(m01, w, out=skew)  # 0.0 - m01 w / 2
-    skew /= 2
-    np.subtract(0.0, skew, out=skew)
+    if m01.any():
+        np.multiply(m01, w, out=skew)  # 0.0 - m01 w / 2
+        skew /= 2
+        np.subtract(0.0, skew, out=skew)
+    else:  # 0.0 - (±0 w) / 2 is +0.0, whatever the signs
+        skew.fill(0.0)

@@ -63,14 +63,17 @@ def test_projection_kernel_equals_the_array_api_path(api: object, convention: st
 
 
 @pytest.mark.parametrize("api", SPACES)
-def test_inverse_kernel_equals_the_array_api_path(api: object) -> None:
+@pytest.mark.parametrize("skewed", [True, False])
+def test_inverse_kernel_equals_the_array_api_path(api: object, skewed: bool) -> None:
     n = 20_000
     values = fields(n, 3)
+    if not skewed:
+        values["skew"] = np.zeros(n)
     rng = np.random.default_rng(4)
     near = rng.uniform(1e-3, 10, n)
     far = np.where(rng.random(n) < 0.3, math.inf, near * rng.uniform(1.001, 1e6, n))
     P = camcal.projection_from_intrinsics(camcal.Intrinsics(**values), near, far, api=api)
-    P *= rng.uniform(0.5, 2.0, (n, 1, 1))  # any homogeneous scale
+    P *= rng.uniform(0.5, 2.0, (n, 1, 1)) * np.where(rng.random((n, 1, 1)) < 0.5, -1, 1)  # any homogeneous scale
     P[::7, 0, 3] = 1e-17 * P[::7, 0, 0]  # within the tolerance of "zero": the element-wise checks decide
     width, height = values["width"], values["height"]
     K, near_got, far_got = camcal.intrinsics_from_projection(P, width, height, api=api)
