@@ -121,10 +121,12 @@ def view_projection_into(
     """
     m = R.shape[0]
     dtype = out.dtype
-    rows = np.empty((3, 4, m), dtype=dtype)  # rows[i] = [t_i, R_i0, R_i1, R_i2] of every camera
-    rows[:, 1:] = R.transpose(1, 2, 0)
-    rows[:, 0] = t.T
-    if not rotations_plainly_valid(rows[:, 1:], rotation_tolerance(dtype)):
+    # result[i] will be row i of M; rows 0..2 of V = [R | t] first sit in result[1..3]
+    result = np.empty((4, 4, m), dtype=dtype)
+    rows = result[1:]
+    rows[:, :3] = R.transpose(1, 2, 0)
+    rows[:, 3] = t.T
+    if not rotations_plainly_valid(rows[:, :3], rotation_tolerance(dtype)):
         checked()
     fx, fy, px, py, w, h, s = camera
     a, b = depth
@@ -140,17 +142,14 @@ def view_projection_into(
         np.divide(2 * fy, h, out=coefficients[1, 0])
         np.divide(2 * py - h, h, out=coefficients[1, 1])
     terms = coefficients[:, :, None, :] * rows[None, 1:]  # (2, 2, 4, m): c_ij r_(j+1)
-    result = np.empty((3, 4, m), dtype=dtype)  # M0, M1, M2 as [M_i3, M_i0, M_i1, M_i2]
-    np.multiply(rows[0], 2 * fx / w, out=result[0])
+    np.multiply(rows[0], 2 * fx / w, out=result[0])  # M0 over r0 (in result[1])
     result[0] += terms[0, 0]
     result[0] += terms[0, 1]
-    np.add(terms[1, 0], terms[1, 1], out=result[1])
-    np.multiply(rows[2], a, out=result[2])
-    result[2, 0] += b
-    out[:, :3, :3] = result[:, 1:].transpose(2, 0, 1)
-    out[:, :3, 3] = result[:, 0].T
-    out[:, 3, :3] = rows[2, 1:].T
-    out[:, 3, 3] = rows[2, 0]
+    np.add(terms[1, 0], terms[1, 1], out=result[1])  # M1 over r0 (no longer needed)
+    np.multiply(rows[2], a, out=result[2])  # M2 over r1, from r2
+    result[2, 3] += b
+    # M3 = r2, already in result[3]
+    out.reshape(m, 16)[...] = result.reshape(16, m).T
     return out
 
 
