@@ -8,8 +8,8 @@ Each line prints camcal's time next to its reference and the ratio:
   IntrinsicsCamera.get_projection_matrix on the same camera, with numpy by hand and
   glm.frustum printed for scale;
 - batch conversion of N cameras against the memory floor (zero-filling the (N, 4, 4) output,
-  or reading N matrices) and against a Python loop over the scalar API (timed on --loop
-  cameras and scaled to N);
+  or reading N matrices), each run in turn with its floor so that load hits both alike, and
+  against a Python loop over the scalar API (timed on --loop cameras and scaled to N);
 - the CLI's `camcal to-gl … --json` wall time against `python -c "import numpy"`;
 - MVP construction for N posed cameras and linearizing a 4096 x 4096 float32 depth buffer,
   each against its memory floor;
@@ -45,6 +45,24 @@ def best_of(fn: Callable[[], object], repeat: int) -> float:
         fn()
         times.append(time.perf_counter() - start)
     return min(times)
+
+
+def side_by_side(fn: Callable[[], object], reference: Callable[[], object], repeat: int) -> tuple[float, float]:
+    """The fastest of ``repeat`` runs of ``fn`` and of ``reference``, in seconds, run in turn
+    (after a warm-up of each), so that a shared machine's load hits both alike."""
+    fn()
+    reference()
+    own, ref = math.inf, math.inf
+    for _ in range(repeat):
+        ref = min(ref, _timed(reference))
+        own = min(own, _timed(fn))
+    return own, ref
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
 
 
 def line(name: str, seconds: float, reference_name: str, reference: float, goal: str) -> None:
@@ -126,21 +144,24 @@ def bench_scalar(repeat: int) -> None:
 def bench_conversion(n: int, loop: int, repeat: int) -> None:
     rng = np.random.default_rng(0)
     K = cameras(n, rng)
-    floor = best_of(lambda: np.full((n, 4, 4), 0.0), repeat)
-    forward = best_of(lambda: camcal.projection_from_intrinsics(K, 0.1, 100.0), repeat)
+    def zero_fill() -> np.ndarray:
+        return np.full((n, 4, 4), 0.0)
+
+    forward, floor = side_by_side(lambda: camcal.projection_from_intrinsics(K, 0.1, 100.0), zero_fill, repeat)
     line(f"K -> P, {n:,} cameras (float64)", forward, "zero-fill (N, 4, 4) output", floor, "goal <= 3")
     sizes = rng.integers(100, 4000, n)
     K_arrays = camcal.Intrinsics(fx=K.fx, fy=K.fy, cx=K.cx, cy=K.cy, width=sizes, height=sizes[::-1].copy())
     near, far = rng.uniform(0.01, 1, n), rng.uniform(10, 1000, n)
-    per_camera = best_of(lambda: camcal.projection_from_intrinsics(K_arrays, near, far), repeat)
-    line("K -> P, per-camera W, H, near, far", per_camera, "zero-fill (N, 4, 4) output", floor, "goal <= 3")
+    per_camera, floor2 = side_by_side(lambda: camcal.projection_from_intrinsics(K_arrays, near, far), zero_fill,
+                                      repeat)
+    line("K -> P, per-camera W, H, near, far", per_camera, "zero-fill (N, 4, 4) output", floor2, "goal <= 3")
     singles = [scalar(K, i) for i in range(loop)]
     looped = best_of(lambda: [camcal.projection_from_intrinsics(k, 0.1, 100.0) for k in singles], 1) * n / loop
     line(f"K -> P, {n:,} cameras", forward, f"Python loop (scaled from {loop:,})", looped,
          f"speed-up {looped / forward:,.0f}x over the scalar fast path")
     P = camcal.projection_from_intrinsics(K, 0.1, 100.0)
     read_floor = best_of(lambda: P.sum(), repeat)
-    backward = best_of(lambda: camcal.intrinsics_from_projection(P, 1920, 1080), repeat)
+    backward, floor = side_by_side(lambda: camcal.intrinsics_from_projection(P, 1920, 1080), zero_fill, repeat)
     line(f"P -> K, {n:,} matrices (float64)", backward, "zero-fill (N, 4, 4) output", floor, "goal <= 3")
     line(f"P -> K, {n:,} matrices", backward, "read the (N, 4, 4) input once", read_floor, "reference")
     single_P = [np.asarray(P[i]) for i in range(loop)]
@@ -154,16 +175,16 @@ def bench_posed(n: int, repeat: int) -> None:
     K = cameras(n, rng)
     R = camcal.rotation_from_rvec(rng.normal(size=(n, 3)))
     t = rng.normal(size=(n, 3))
-    floor = best_of(lambda: np.full((n, 4, 4), 0.0), repeat)
-    mvp = best_of(lambda: camcal.view_projection_from_camera(K, R, t, 0.1, 100.0, api="vulkan"), repeat)
+    mvp, floor = side_by_side(lambda: camcal.view_projection_from_camera(K, R, t, 0.1, 100.0, api="vulkan"),
+                              lambda: np.full((n, 4, 4), 0.0), repeat)
     line(f"MVP (P · V), {n:,} posed cameras", mvp, "zero-fill (N, 4, 4) output", floor,
          "goal <= 4; includes validating every R")
 
 
 def bench_depth(repeat: int) -> None:
     buffer = np.random.default_rng(3).uniform(0, 1, (4096, 4096)).astype(np.float32)
-    floor = best_of(lambda: np.multiply(buffer, 1.0, dtype=np.float32), repeat)
-    linear = best_of(lambda: camcal.distance_from_depth_buffer(buffer, 0.1, 100.0), repeat)
+    linear, floor = side_by_side(lambda: camcal.distance_from_depth_buffer(buffer, 0.1, 100.0),
+                                 lambda: np.multiply(buffer, 1.0, dtype=np.float32), repeat)
     line("depth buffer → metric, 4096 x 4096 f32", linear, "one pass: buffer * 1 (read+write)", floor, "goal <= 2")
 
 
