@@ -79,8 +79,8 @@ def test_chunked_view_projection_equals_numpy(api: str) -> None:
     R = camcal.rotation_from_rvec(rng.normal(size=(n, 3)))
     t = rng.normal(size=(n, 3))
     lazy_K = camcal.Intrinsics(**{k: da.from_array(v, chunks=250) for k, v in fields.items()}, width=640, height=480)
-    M = camcal.view_projection_from_camera(lazy_K, da.from_array(R, chunks=(100, 3, 3)), da.from_array(t, chunks=(300, 1)),
-                                           0.1, 50.0, api=api)
+    lazy_R, lazy_t = da.from_array(R, chunks=(100, 3, 3)), da.from_array(t, chunks=(300, 1))
+    M = camcal.view_projection_from_camera(lazy_K, lazy_R, lazy_t, 0.1, 50.0, api=api)
     assert isinstance(M, da.Array)
     assert M.shape == (n, 4, 4)
     assert M.numblocks[0] > 1
