@@ -25,7 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from ._backend import reciprocal
 from ._checks import check_near_far, rotation_tolerance, rotations_plainly_valid
+from ._perspective import _SUMS, depth_row, far_slack
 from .conventions import ClipSpace
 
 __all__ = ["flat", "matrix_terms_into", "plane_terms", "projection_into", "view_projection_into"]
@@ -68,8 +70,6 @@ def plane_terms(n: np.ndarray, f: np.ndarray, space: ClipSpace) -> tuple[Float, 
     if f.max() < math.inf:  # every far plane finite: depth_terms as they are
         span = f - n
         return (z_far * f - z_near * n) / span, (z_near - z_far) * f * n / span
-    from ._perspective import depth_row
-
     return depth_row(np, n, f, space)
 
 
@@ -153,7 +153,7 @@ def view_projection_into(
     return out
 
 
-_ABS_SUMS = None  # perspective_terms' (16, 2) matrix: [sum of |entries|, sum of |entries that must vanish|]
+_ABS_SUMS = np.asarray(_SUMS)  # perspective_terms' (16, 2): [sum of |entries|, sum of |entries that must vanish|]
 
 
 def matrix_terms_into(
@@ -173,11 +173,6 @@ def matrix_terms_into(
     signs as minima); when one fails, ``checked()`` runs ``perspective_terms`` on the block as
     the caller holds it (so the error names the matrix by its index there) and gives its
     terms."""
-    from ._perspective import _SUMS, far_slack
-
-    global _ABS_SUMS
-    if _ABS_SUMS is None:
-        _ABS_SUMS = np.asarray(_SUMS, dtype=np.float64)
     m = P.shape[0]
     dtype = P.dtype
     hand, y = space.forward_sign, space.y_sign
@@ -223,8 +218,6 @@ def matrix_terms_into(
         if lowest > 0:
             np.divide(1, inverse_far, out=out[6])
         else:
-            from ._backend import reciprocal
-
             np.copyto(out[6], reciprocal(np, np.where(inverse_far > 0, inverse_far, 0.0)))
     fx, fy, cx, cy, skew = out[:5]
     np.multiply(m00, w, out=fx)  # camera_from_terms: m00 w / 2, m11 h / 2, ...
