@@ -24,6 +24,7 @@ import numpy as np
 
 from ._backend import SCALAR_TYPES, Array, as_python, coerce, dask_blocks, in_blocks, is_dask
 from ._checks import check_instance, check_intrinsics, check_near_far, check_rule, check_shape
+from ._kernels import flat, matrix_terms_into, plane_terms, projection_into
 from ._perspective import (
     PACK_4X4,
     PRESET_SIGNS,
@@ -49,16 +50,20 @@ CAMERA_NAMES = ("fx", "fy", "px", "py", "width", "height", "skew", "near", "far"
 
 
 def camera_arrays(
-    K: Intrinsics, near: Any, far: Any, pixel_convention: str, *extra: tuple[str, Any]
+    K: Intrinsics, near: Any, far: Any, pixel_convention: str, *extra: tuple[str, Any], deferred: bool = False
 ) -> tuple[Any, list[Array]]:
     """``xp, [fx, fy, px, py, width, height, skew, near, far, *extra]`` of camera ``K``, in one
     namespace and dtype, with the principal point measured from the image's edges
-    (p = c + 1/2 - o); ``extra`` are further ``(name, value)`` arguments coerced alongside."""
+    (p = c + 1/2 - o); ``extra`` are further ``(name, value)`` arguments coerced alongside.
+    ``deferred`` leaves numpy's work for a block kernel: ``cx``, ``cy`` as they are (the kernel
+    adds 1/2 - o) and integer arrays unconverted."""
     check_intrinsics(K)
     offset = 0.5 - pixel_centre_offset(pixel_convention)
     names = [*CAMERA_NAMES, *(name for name, _ in extra)]
-    xp, arrays = coerce([K.fx, K.fy, K.cx, K.cy, K.width, K.height, K.skew, near, far, *(v for _, v in extra)], names)
-    arrays[2], arrays[3] = arrays[2] + offset, arrays[3] + offset
+    values = [K.fx, K.fy, K.cx, K.cy, K.width, K.height, K.skew, near, far, *(v for _, v in extra)]
+    xp, arrays = coerce(values, names, keep_integers=deferred)
+    if not (deferred and xp is np):
+        arrays[2], arrays[3] = arrays[2] + offset, arrays[3] + offset
     return xp, arrays
 
 
@@ -186,10 +191,31 @@ def projection_from_intrinsics(
             )
 
         return dask_blocks(chunk, values, (4, 4))
-    xp, arrays = camera_arrays(K, near, far, pixel_convention)
+    xp, arrays = camera_arrays(K, near, far, pixel_convention, deferred=True)
+    if xp is np:
+        return _projection_numpy(space, arrays, 0.5 - pixel_centre_offset(pixel_convention))
 
     def block(*values: Array, out: Array | None = None) -> Array:
         return camera_projection_block(xp, space, *values, out=out)
+
+    return in_blocks(block, arrays, tails=[0] * len(arrays), output_tail=(4, 4))
+
+
+def _projection_numpy(space: ClipSpace, arrays: list[Array], offset: float) -> Array:
+    """:func:`projection_from_intrinsics` of numpy :func:`camera_arrays` (deferred: ``offset``
+    is 1/2 - o), in cache-sized blocks written into the output
+    (:func:`camcal._kernels.projection_into`); planes shared by the whole batch are checked
+    and turned into the depth row once."""
+    n, f = arrays[7], arrays[8]
+    shared = plane_terms(n, f, space) if n.size == 1 and f.size == 1 else None
+    dtype = np.result_type(*arrays)
+
+    def block(*values: Any, out: np.ndarray | None = None) -> Array:
+        if out is None:
+            out = np.zeros((*np.broadcast_shapes(*(v.shape for v in values)), 4, 4), dtype=dtype)
+        depth = shared if shared is not None else plane_terms(values[7], values[8], space)
+        fx, fy, cx, cy, w, h, s = values[:7]
+        return projection_into(out, (fx, fy, cx + offset, cy + offset, w, h, s), depth, space)
 
     return in_blocks(block, arrays, tails=[0] * len(arrays), output_tail=(4, 4))
 
@@ -219,7 +245,9 @@ def intrinsics_from_projection(
     homogeneous scale. Raises :class:`CamcalError` for a matrix not of this form: non-zero
     entries that no pinhole camera produces, a wrong bottom row, non-positive focal terms,
     near/far not positive and ordered. The far plane's relative error is about
-    eps · far/near (it sits in 1 - n/f); reversed-Z matrices recover it to a few ulp.
+    eps · far/near (it sits in 1 - n/f); reversed-Z matrices recover it to a few ulp. With a
+    dask array ``P`` (or sizes) the fields of ``K``, near and far are lazy dask arrays,
+    computed chunk by chunk (:func:`camcal._backend.dask_blocks`).
 
     >>> P = projection_from_intrinsics(Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480), 0.1, 10.0)
     >>> K, near, far = intrinsics_from_projection(P, 640, 480)
@@ -245,9 +273,15 @@ def intrinsics_from_projection(
             return camera, n, f  # type: ignore[return-value]  # Python floats for one matrix
     space = API_PRESETS.get(api) if type(api) is str else api if type(api) is ClipSpace else None
     space = space if space is not None else clip_space(api)
+    if any(map(is_dask, (P, width, height))):
+        return _intrinsics_dask(P, width, height, pixel_convention, space)
     offset = 0.5 - pixel_centre_offset(pixel_convention)
-    _, (P, w, h) = coerce([P, width, height], ["P", "width", "height"])
+    xp, (P, w, h) = coerce([P, width, height], ["P", "width", "height"])
     check_shape(P, (4, 4), "P")
+    if xp is np:
+        fx, fy, cx, cy, skew, near, far = _intrinsics_numpy(P, w, h, offset, space)
+        K = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew)
+        return K, as_python(near), as_python(far)
 
     def block(P: Array, w: Array, h: Array) -> tuple[Array, ...]:
         _, t = perspective_terms(P, space)
@@ -256,6 +290,39 @@ def intrinsics_from_projection(
     fx, fy, cx, cy, skew, near, far = in_blocks(block, [P, w, h], tails=[2, 0, 0])
     K = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew)
     return K, as_python(near), as_python(far)
+
+
+def _intrinsics_dask(P: Any, width: Any, height: Any, pixel_convention: str, space: ClipSpace) -> tuple[Any, ...]:
+    """:func:`intrinsics_from_projection` of dask arrays: lazy arrays of the seven values,
+    computed chunk by chunk (each chunk is validated as a numpy batch)."""
+
+    def chunk(P: Array, w: Array, h: Array) -> Array:
+        K, near, far = intrinsics_from_projection(P, w, h, pixel_convention=pixel_convention, api=space)
+        values = np.broadcast_arrays(K.fx, K.fy, K.cx, K.cy, K.skew, near, far)
+        return np.stack(values, axis=-1)
+
+    values = dask_blocks(chunk, [P, width, height], (7,), tails=[2, 0, 0])
+    fx, fy, cx, cy, skew, near, far = (values[..., i] for i in range(7))
+    return Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew), near, far
+
+
+def _intrinsics_numpy(P: Any, w: Any, h: Any, offset: float, space: ClipSpace) -> tuple[Any, ...]:
+    """``(fx, fy, cx, cy, skew, near, far)`` of numpy matrices ``P``, in cache-sized blocks
+    written into the outputs (:func:`camcal._kernels.matrix_terms_into`)."""
+
+    def block(P: np.ndarray, w: np.ndarray, h: np.ndarray, out: tuple[np.ndarray, ...] | None = None) -> Any:
+        batch = np.broadcast_shapes(P.shape[:-2], w.shape, h.shape)
+        target = out if out is not None else tuple(np.empty(math.prod(batch), dtype=P.dtype) for _ in range(7))
+
+        def checked() -> PerspectiveTerms:
+            terms = perspective_terms(P, space)[1]
+            return PerspectiveTerms(*(np.broadcast_to(v, batch) for v in terms))
+
+        if math.prod(batch):
+            matrix_terms_into(target, flat(P, batch, (4, 4)), flat(w, batch), flat(h, batch), offset, space, checked)
+        return tuple(v.reshape(batch) for v in target)
+
+    return in_blocks(block, [P, w, h], tails=[2, 0, 0], output_tail=(), outputs=7)
 
 
 def frustum_from_intrinsics(K: Intrinsics, near: Any, far: Any, *, pixel_convention: str = "opencv") -> Frustum:

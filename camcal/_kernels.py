@@ -1,0 +1,240 @@
+"""Fused numpy kernels of the batch conversions, evaluated block by block (cache-sized).
+
+Each kernel evaluates the formulas of the array-API path it stands for
+(:func:`camcal.projection.camera_terms`, :func:`camcal._perspective.perspective_entries`,
+:func:`camcal._perspective.depth_row`, :func:`camcal._perspective.perspective_terms`,
+:func:`camcal.view_projection.view_projection_rows`) with the same IEEE operations in the same
+order, so its results are bit for bit theirs and the scalar path's
+(tests/test_scalar_path.py, tests/test_kernels.py). What changes is how they are evaluated:
+
+- results are written straight into a preallocated output, structure-of-arrays temporaries
+  are contiguous rows of the block;
+- a factor that is exactly ±1 (a handedness or y sign) becomes an exact negation or nothing,
+  and ``x + 0.0`` (which turns -0.0 into 0.0) is fused into the write;
+- work that depends only on a plane or a sign shared by the whole batch is done once;
+- validation is a few whole-block reductions (a minimum, a maximum, a finite sum) that accept
+  exactly the inputs the element-wise rules accept; when one fails, the element-wise check of
+  :mod:`camcal._checks` runs on the block and names the first failing element.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ._backend import reciprocal
+from ._checks import check_near_far, rotation_tolerance, rotations_plainly_valid
+from ._perspective import _SUMS, depth_row, far_slack
+from .conventions import ClipSpace
+
+__all__ = ["flat", "matrix_terms_into", "plane_terms", "projection_into", "view_projection_into"]
+
+Float = Any  # a numpy array or numpy scalar of a floating dtype
+
+
+def flat(value: np.ndarray, batch: tuple[int, ...], tail: tuple[int, ...] = ()) -> np.ndarray:
+    """``value`` ``(*, *tail)`` broadcast to ``(*batch, *tail)`` with the batch axes flattened
+    into one (a single value without a tail as a 0-d array)."""
+    count = math.prod(batch)
+    if value.shape == (count, *tail):
+        return value
+    if not tail and value.size == 1:
+        return value.reshape(())
+    return np.broadcast_to(value, (*batch, *tail)).reshape(count, *tail)
+
+
+def _write(value: Float, sign: float, out: np.ndarray) -> None:
+    """``out[...] = sign * value + 0.0`` for ``sign`` = ±1, in one operation (0.0 - x is
+    -x + 0.0 bit for bit, signed zeros included)."""
+    if sign > 0:
+        np.add(value, 0.0, out=out)
+    else:
+        np.subtract(0.0, value, out=out)
+
+
+def near_far_ok(n: np.ndarray, f: np.ndarray) -> bool:
+    """``0 < near < inf`` and ``far > near`` everywhere, as two reductions (NaN fails; a near
+    plane below a far plane is finite)."""
+    return bool(n.min() > 0 and (f > n).all())
+
+
+def plane_terms(n: np.ndarray, f: np.ndarray, space: ClipSpace) -> tuple[Float, Float]:
+    """:func:`camcal._checks.check_near_far` and :func:`camcal._perspective.depth_row`'s
+    ``(A / h, B)`` of near and far (numpy): without ``where`` when every far plane is finite."""
+    if not near_far_ok(n, f):
+        check_near_far(np, n, f)
+    z_near, z_far = space.ndc_depth_near_far
+    if f.max() < math.inf:  # every far plane finite: depth_terms as they are
+        span = f - n
+        return (z_far * f - z_near * n) / span, (z_near - z_far) * f * n / span
+    return depth_row(np, n, f, space)
+
+
+def projection_into(
+    out: np.ndarray,
+    camera: tuple[Float, ...],
+    depth: tuple[Float, Float],
+    space: ClipSpace,
+) -> np.ndarray:
+    """The render projection matrices of ``camera`` = ``(fx, fy, px, py, w, h, s)`` and the
+    depth row terms ``depth`` = ``(a, b)`` (:func:`plane_terms`), written into the
+    zero-filled ``out`` ``(*, 4, 4)``: :func:`camcal.projection.camera_terms`, then
+    :func:`camcal._perspective.perspective_entries`, each entry + 0.0."""
+    fx, fy, px, py, w, h, s = camera
+    a, b = depth
+    hand, y = space.forward_sign, space.y_sign
+    np.divide(2 * fx, w, out=out[..., 0, 0])  # m00 = 2 fx / w >= +0: + 0.0 changes nothing
+    _write((0.0 - 2 * s) / w, 1.0, out[..., 0, 1])
+    _write((w - 2 * px) / w, -hand, out[..., 0, 2])
+    if y > 0:
+        np.divide(2 * fy, h, out=out[..., 1, 1])  # likewise m11 >= +0
+    else:
+        _write(2 * fy / h, -1.0, out[..., 1, 1])
+    _write((2 * py - h) / h, -hand * y, out[..., 1, 2])
+    _write(a, hand, out[..., 2, 2])
+    _write(b, 1.0, out[..., 2, 3])
+    out[..., 3, 2] = hand + 0.0
+    return out
+
+
+def view_projection_into(
+    out: np.ndarray,
+    camera: tuple[Float, ...],
+    depth: tuple[Float, Float],
+    R: np.ndarray,
+    t: np.ndarray,
+    space: ClipSpace,
+    checked: Callable[[], Any],
+) -> np.ndarray:
+    """P · V of one block, ``out`` ``(m, 4, 4)`` for ``R`` ``(m, 3, 3)``, ``t`` ``(m, 3)``
+    and camera values of batch ``(m,)`` or ``()``; checks every ``R``: when they are not
+    plainly rotations, ``checked()`` runs :func:`camcal._checks.check_rotation` on them as the
+    caller holds them (naming the first that is not one).
+
+    :func:`camcal.view_projection.view_projection_rows` on V's rows v0 = r0, v1 = -r1,
+    v2 = h r2 (r_i = [R_i, t_i]) with the signs folded into P's entries, which is exact:
+    M0 = m00 r0 + (-m01) r1 + (-m02) r2, M1 = (-y m11) r1 + (-y m12) r2, M2 = a r2 (+ b at
+    [2, 3]), M3 = r2, in structure-of-arrays rows of the block.
+    """
+    m = R.shape[0]
+    dtype = out.dtype
+    # result[i] will be row i of M; rows 0..2 of V = [R | t] first sit in result[1..3]
+    result = np.empty((4, 4, m), dtype=dtype)
+    rows = result[1:]
+    rows[:, :3] = R.transpose(1, 2, 0)
+    rows[:, 3] = t.T
+    if not rotations_plainly_valid(rows[:, :3], rotation_tolerance(dtype)):
+        checked()
+    fx, fy, px, py, w, h, s = camera
+    a, b = depth
+    y = space.y_sign
+    # coefficients of r1 and r2 in M0 and M1: [[-m01, -m02], [-y m11, -y m12]]
+    coefficients = np.empty((2, 2, m), dtype=dtype)
+    np.negative((0.0 - 2 * s) / w, out=coefficients[0, 0])
+    np.negative((w - 2 * px) / w, out=coefficients[0, 1])
+    if y > 0:
+        np.negative(2 * fy / h, out=coefficients[1, 0])
+        np.negative((2 * py - h) / h, out=coefficients[1, 1])
+    else:
+        np.divide(2 * fy, h, out=coefficients[1, 0])
+        np.divide(2 * py - h, h, out=coefficients[1, 1])
+    terms = coefficients[:, :, None, :] * rows[None, 1:]  # (2, 2, 4, m): c_ij r_(j+1)
+    np.multiply(rows[0], 2 * fx / w, out=result[0])  # M0 over r0 (in result[1])
+    result[0] += terms[0, 0]
+    result[0] += terms[0, 1]
+    np.add(terms[1, 0], terms[1, 1], out=result[1])  # M1 over r0 (no longer needed)
+    np.multiply(rows[2], a, out=result[2])  # M2 over r1, from r2
+    result[2, 3] += b
+    # M3 = r2, already in result[3]
+    out.reshape(m, 16)[...] = result.reshape(16, m).T
+    return out
+
+
+_ABS_SUMS = np.asarray(_SUMS)  # perspective_terms' (16, 2): [sum of |entries|, sum of |entries that must vanish|]
+
+
+def matrix_terms_into(
+    out: tuple[np.ndarray, ...],
+    P: np.ndarray,
+    w: Float,
+    h: Float,
+    offset: float,
+    space: ClipSpace,
+    checked: Callable[[], Any],
+) -> None:
+    """``(fx, fy, cx, cy, skew, near, far)`` of a block of render projection matrices ``P``
+    ``(m, 4, 4)`` written into the seven ``(m,)`` arrays ``out``:
+    :func:`camcal._perspective.perspective_terms`, then
+    :func:`camcal.projection.camera_from_terms`, the same operations. Its checks run as block
+    reductions on the same values (the bounds of ``perspective_terms``' matrix product, the
+    signs as minima); when one fails, ``checked()`` runs ``perspective_terms`` on the block as
+    the caller holds it (so the error names the matrix by its index there) and gives its
+    terms."""
+    m = P.shape[0]
+    dtype = P.dtype
+    hand, y = space.forward_sign, space.y_sign
+    z_near, z_far = space.ndc_depth_near_far
+    flat = P.reshape(m, 16)
+    with np.errstate(all="ignore"):
+        sums = np.abs(flat) @ _ABS_SUMS.astype(dtype, copy=False)
+        total, structural = sums[:, 0], sums[:, 1]
+        plain = bool(total.max() < math.inf) and (
+            structural.max() == 0 or bool(np.all(structural <= 64 * float(np.finfo(dtype).eps) * total))
+        )
+        scale = flat[:, 14] * hand
+        plain = plain and bool(scale.all())
+        if plain:
+            q = np.empty((7, m), dtype=dtype)
+            for rows, columns in ((slice(0, 3), slice(0, 3)), (slice(3, 5), slice(5, 7)), (slice(5, 7), slice(10, 12))):
+                np.divide(flat[:, columns].T, scale, out=q[rows])
+            m00, m01, m02, m11, m12, q22, b = q
+            if hand > 0:  # m02 = -h Q02, m12 = -h y Q12: exact negations
+                m02 = np.negative(m02)
+            if y < 0:
+                m11 = np.negative(m11)
+            if -hand * y < 0:
+                m12 = np.negative(m12)
+            a = q22 if hand > 0 else np.negative(q22)
+            plain = bool(m00.min() > 0 and m11.min() > 0 and b.all())
+        if plain:
+            inverse_near = (z_near - a) / b
+            inverse_far = (z_far - a) / b
+            lowest = inverse_far.min()
+            plain = bool(
+                inverse_near.min() > 0
+                and (lowest >= 0 or np.all(inverse_far >= -far_slack(float(np.finfo(dtype).eps), a, b, z_far)))
+                and np.all(inverse_far < inverse_near)
+            )
+    if not plain:  # the element-wise checks name the matrix (or accept what the bounds could not)
+        terms = [np.reshape(v, -1) for v in checked()]
+        m00, m01, m02, m11, m12 = terms[:5]
+        np.copyto(out[5], terms[5])
+        np.copyto(out[6], terms[6])
+    else:
+        np.divide(1, inverse_near, out=out[5])
+        if lowest > 0:
+            np.divide(1, inverse_far, out=out[6])
+        else:
+            np.copyto(out[6], reciprocal(np, np.where(inverse_far > 0, inverse_far, 0.0)))
+    fx, fy, cx, cy, skew = out[:5]
+    np.multiply(m00, w, out=fx)  # camera_from_terms: m00 w / 2, m11 h / 2, ...
+    fx /= 2
+    np.multiply(m11, h, out=fy)
+    fy /= 2
+    np.subtract(1, m02, out=cx)  # w (1 - m02) / 2 - offset
+    cx *= w
+    cx /= 2
+    cx -= offset
+    np.add(1, m12, out=cy)  # h (1 + m12) / 2 - offset
+    cy *= h
+    cy /= 2
+    cy -= offset
+    if m01.any():
+        np.multiply(m01, w, out=skew)  # 0.0 - m01 w / 2
+        skew /= 2
+        np.subtract(0.0, skew, out=skew)
+    else:  # 0.0 - (±0 w) / 2 is +0.0, whatever the signs
+        skew.fill(0.0)
