@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ._backend import Array, dask_blocks, in_blocks, is_dask
-from ._checks import ROTATION_TOLERANCE, check_near_far, check_rotation, check_shape
+from ._checks import ROTATION_TOLERANCE, check_finite, check_near_far, check_rotation, check_shape
 from ._kernels import flat, plane_terms, view_projection_into
 from ._perspective import PACK_4X4, depth_row, perspective_entries
 from .conventions import ClipSpace, clip_space
@@ -84,6 +84,7 @@ def view_projection_from_camera(
     def block(*values: Array, out: Array | None = None) -> Array:
         *camera, R, t = values
         check_rotation(xp, R)
+        check_finite(xp, t, "t")
         fx, fy, px, py, w, h, s, n, f = camera
         check_near_far(xp, n, f)
         a, b = depth_row(xp, n, f, space)
@@ -121,6 +122,7 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array], offset: float)
         depth = shared if shared is not None else plane_terms(n, f, space)
         if count == 0:
             return np.zeros((*batch, 4, 4), dtype=dtype)
+        check_finite(np, t, "t")
         camera[2], camera[3] = camera[2] + offset, camera[3] + offset
         given = [flat(v, batch) for v in (*camera, *depth)]
         given_R = R

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import camcal
+from camcal import CamcalError, Intrinsics, view_projection_from_camera
 from camcal.conventions import API_PRESETS, DEPTH_RANGES
 
 SPACES = [camcal.clip_space(api, depth_range=d, reversed_z=r)
@@ -103,3 +104,23 @@ def test_camera_projection_to_render_matrices_matches_cv2_decomposition():
         M = camcal.view_projection_from_camera(K2, R2, t2, 0.5, 100.0, api=space)
         got, _ = project_world(M, world, 1242, 375, space)
         assert np.max(np.abs(got - expected)) <= 1e-9
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    n=st.integers(1, 40),
+    data=st.data(),
+    bad=st.sampled_from([float("nan"), float("inf"), float("-inf")]),
+)
+def test_a_non_finite_translation_is_refused_naming_its_camera(n, data, bad):
+    """A NaN or infinite entry of t, in any camera of a batch (or the one camera), is a
+    CamcalError naming its index, never a matrix of NaN."""
+    K = Intrinsics(500.0, 510.0, 319.5, 239.5, 640, 480)
+    t = np.tile([0.1, -0.2, 3.0], (n, 1))
+    i, j = data.draw(st.integers(0, n - 1)), data.draw(st.integers(0, 2))
+    t[i, j] = bad
+    R = np.broadcast_to(np.eye(3), (n, 3, 3))
+    with pytest.raises(CamcalError, match=rf"t must be finite; got t\[{i}, {j}\] = "):
+        view_projection_from_camera(K, R, t, 0.1, 100.0)
+    with pytest.raises(CamcalError, match=rf"t must be finite; got t\[{j}\] = "):
+        view_projection_from_camera(K, np.eye(3), t[i], 0.1, 100.0)
