@@ -187,7 +187,8 @@ def perspective_terms(
     # one matrix product gives, per matrix, the sum of all |entries| (finite iff every entry
     # is) and the sum of the |entries| that must vanish; exact per-entry tests, which name
     # the entry, run only when these bounds fail
-    sums = xp.matmul(xp.abs(flat), xp.asarray(_SUMS, dtype=flat.dtype, device=device_of(flat)))
+    with np.errstate(over="ignore", invalid="ignore"):  # NaN or overflow: the exact tests below name it
+        sums = xp.matmul(xp.abs(flat), xp.asarray(_SUMS, dtype=flat.dtype, device=device_of(flat)))
     total, structural = sums[..., 0], sums[..., 1]
     if not bool(xp.all(xp.isfinite(total))):
         check_rule(xp, xp.isfinite(P), P, name, "have finite entries")

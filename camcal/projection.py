@@ -347,7 +347,8 @@ def frustum_from_intrinsics(K: Intrinsics, near: Any, far: Any, *, pixel_convent
         "skew",
         "be zero for a frustum: glFrustum cannot express skew (use projection_from_intrinsics for a skewed camera)",
     )
-    left, right, bottom, top = frustum_edges(fx, fy, px, py, w, h, s, n, f)[:4]
+    with np.errstate(over="ignore", invalid="ignore"):  # an edge past float range: Frustum refuses it
+        left, right, bottom, top = frustum_edges(fx, fy, px, py, w, h, s, n, f)[:4]
     return Frustum(left=left, right=right, bottom=bottom, top=top, near=as_python(n), far=as_python(f))
 
 
