@@ -141,11 +141,15 @@ def view_projection_into(
     else:
         np.divide(2 * fy, h, out=coefficients[1, 0])
         np.divide(2 * py - h, h, out=coefficients[1, 1])
-    terms = coefficients[:, :, None, :] * rows[None, 1:]  # (2, 2, 4, m): c_ij r_(j+1)
+    term = np.empty((4, m), dtype=dtype)  # one c_ij r_(j+1) at a time, in cache
     np.multiply(rows[0], 2 * fx / w, out=result[0])  # M0 over r0 (in result[1])
-    result[0] += terms[0, 0]
-    result[0] += terms[0, 1]
-    np.add(terms[1, 0], terms[1, 1], out=result[1])  # M1 over r0 (no longer needed)
+    np.multiply(rows[1], coefficients[0, 0], out=term)
+    result[0] += term
+    np.multiply(rows[2], coefficients[0, 1], out=term)
+    result[0] += term
+    np.multiply(rows[1], coefficients[1, 0], out=result[1])  # M1 over r0 (no longer needed)
+    np.multiply(rows[2], coefficients[1, 1], out=term)
+    result[1] += term
     np.multiply(rows[2], a, out=result[2])  # M2 over r1, from r2
     result[2, 3] += b
     # M3 = r2, already in result[3]

@@ -122,7 +122,8 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array], offset: float)
         depth = shared if shared is not None else plane_terms(n, f, space)
         if count == 0:
             return np.zeros((*batch, 4, 4), dtype=dtype)
-        check_finite(np, t, "t")
+        if not (t.max() < math.inf and t.min() > -math.inf):  # two reductions (NaN fails); the check names the entry
+            check_finite(np, t, "t")
         camera[2], camera[3] = camera[2] + offset, camera[3] + offset
         given = [flat(v, batch) for v in (*camera, *depth)]
         given_R = R
