@@ -214,7 +214,7 @@ def in_blocks(
     ``tails[i]`` is the number of trailing non-batch axes of ``arrays[i]`` (2 for a matrix).
     ``fn`` returns an array or a tuple of arrays whose leading axis is the batch. With
     ``output_tail`` (e.g. ``(4, 4)``, or ``()`` for one value per element) the blocks instead
-    fill preallocated outputs in place: ``fn(*block, out=view)`` writes its block of the
+    fill preallocated, zero-filled outputs in place: ``fn(*block, out=view)`` writes its block of the
     result into ``view`` (a tuple of ``outputs`` views when ``outputs > 1``; ``fn`` called
     without ``out`` returns its result). Arrays of batch size one are passed whole; torch
     tensors are never split (one kernel per op suits the GPU). A :class:`CamcalError` raised

@@ -170,7 +170,8 @@ def matrix_terms_into(
     checked: Callable[[], Any],
 ) -> None:
     """``(fx, fy, cx, cy, skew, near, far)`` of a block of render projection matrices ``P``
-    ``(m, 4, 4)`` written into the seven ``(m,)`` arrays ``out``:
+    ``(m, 4, 4)`` written into the seven ``(m,)`` arrays ``out`` (the skew, ``out[4]``,
+    zero-filled by the caller: it is written only where a matrix has a skew term):
     :func:`camcal._perspective.perspective_terms`, then
     :func:`camcal.projection.camera_from_terms`, the same operations. Its checks run as block
     reductions on the same values (the bounds of ``perspective_terms``' matrix product, the
@@ -240,5 +241,4 @@ def matrix_terms_into(
         np.multiply(m01, w, out=skew)  # 0.0 - m01 w / 2
         skew /= 2
         np.subtract(0.0, skew, out=skew)
-    else:  # 0.0 - (±0 w) / 2 is +0.0, whatever the signs
-        skew.fill(0.0)
+    # else 0.0 - (±0 w) / 2 is +0.0, whatever the signs: skew stays as given (zero-filled)

@@ -312,7 +312,8 @@ def _intrinsics_numpy(P: Any, w: Any, h: Any, offset: float, space: ClipSpace) -
 
     def block(P: np.ndarray, w: np.ndarray, h: np.ndarray, out: tuple[np.ndarray, ...] | None = None) -> Any:
         batch = np.broadcast_shapes(P.shape[:-2], w.shape, h.shape)
-        target = out if out is not None else tuple(np.empty(math.prod(batch), dtype=P.dtype) for _ in range(7))
+        # zero-filled (as in_blocks' outputs are): the kernel writes the skew only where there is one
+        target = out if out is not None else tuple(np.zeros(math.prod(batch), dtype=P.dtype) for _ in range(7))
 
         def checked() -> PerspectiveTerms:
             terms = perspective_terms(P, space)[1]
