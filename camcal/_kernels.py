@@ -100,6 +100,52 @@ def projection_into(
     return out
 
 
+def _rotations_plain(r: np.ndarray, tolerance: float) -> bool:
+    """True when every matrix of a block is a rotation by
+    :func:`camcal._checks.check_rotation`'s rule (max |RRᵀ - I| <= ``tolerance``,
+    determinant > 0); ``r`` ``(3, 3, m)`` holds the entries R[i, k] as rows (structure of
+    arrays). False says only "not plainly" (the caller's check decides and names the matrix).
+
+    A sufficient test in fewer operations than the six Gram entries and the determinant
+    (:func:`camcal._checks.rotations_plainly_valid`, which decides when it fails): with
+    ε = tolerance/8, |r0|² - 1, |r1|² - 1, r0 · r1 within ±ε and every entry of r2 - r0 × r1
+    within ±ε. Then c = r0 × r1 has | |c|² - 1 | <= 2ε + ε², so |r2|² - 1 is within
+    2ε + ε² + 2√3 ε (1 + ε) + 3ε² < 0.69 tolerance, r0 · r2 = r0 · (r2 - c) and r1 · r2
+    within √3 ε (1 + ε), and det R = c · r2 >= 1 - 2ε - ε² - √3 ε (1 + ε) > 0; the rounding
+    of either computation (a few ulp of numbers below 2) is far inside the margins. NaN,
+    inf and overflow fail every bound. Float64 and float32 only (other dtypes: the full test).
+    """
+    if r.dtype != np.float64 and r.dtype != np.float32:
+        return rotations_plainly_valid(r, tolerance)
+    margin = tolerance / 8
+    (a, b, c), (d, f, g) = r[:2]
+    with np.errstate(all="ignore"):
+        norms = r[:2, 0] * r[:2, 0]  # |r0|², |r1|²
+        term = r[:2, 1] * r[:2, 1]
+        norms += term
+        np.multiply(r[:2, 2], r[:2, 2], out=term)
+        norms += term
+        norms -= 1.0
+        if not (norms.max() <= margin and norms.min() >= -margin):
+            return rotations_plainly_valid(r, tolerance)
+        dot = a * d  # r0 · r1
+        np.multiply(b, f, out=term[0])
+        dot += term[0]
+        np.multiply(c, g, out=term[0])
+        dot += term[0]
+        if not (dot.max() <= margin and dot.min() >= -margin):
+            return rotations_plainly_valid(r, tolerance)
+        cross = np.empty_like(r[2])  # r0 × r1 = (b g - c f, c d - a g, a f - b d)
+        for k, (x, y, u, v) in enumerate(((b, g, c, f), (c, d, a, g), (a, f, b, d))):
+            np.multiply(x, y, out=cross[k])
+            np.multiply(u, v, out=term[0])
+            cross[k] -= term[0]
+        np.subtract(r[2], cross, out=cross)
+        if not (cross.max() <= margin and cross.min() >= -margin):
+            return rotations_plainly_valid(r, tolerance)
+    return True
+
+
 def view_projection_into(
     out: np.ndarray,
     camera: tuple[Float, ...],
@@ -126,7 +172,7 @@ def view_projection_into(
     rows = result[1:]
     rows[:, :3] = R.transpose(1, 2, 0)
     rows[:, 3] = t.T
-    if not rotations_plainly_valid(rows[:, :3], rotation_tolerance(dtype)):
+    if not _rotations_plain(rows[:, :3], rotation_tolerance(dtype)):
         checked()
     fx, fy, px, py, w, h, s = camera
     a, b = depth

@@ -14,7 +14,8 @@ from hypothesis import strategies as st
 
 import camcal
 import camcal._backend as backend
-from camcal._checks import ROTATION_TOLERANCE, rotations_plainly_valid
+import camcal._kernels as kernels
+from camcal._checks import ROTATION_TOLERANCE, check_rotation, rotation_tolerance, rotations_plainly_valid
 from camcal.conventions import API_PRESETS, clip_space
 from camcal.errors import CamcalError
 
@@ -151,3 +152,35 @@ def test_block_rotation_test_accepts_exactly_the_elementwise_rule(rvec, scale, s
     batch = np.concatenate([valid, R[None]])
     assert rotations_plainly_valid(np.ascontiguousarray(batch.transpose(1, 2, 0)), ROTATION_TOLERANCE) == \
         elementwise_accepts(R)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-10, 10), min_size=3, max_size=3), st.floats(1e-9, 1e-3), st.integers(0, 2**32 - 1),
+       st.booleans(), st.sampled_from([None, math.nan, math.inf, 1e300]), st.sampled_from([np.float64, np.float32]))
+def test_kernel_rotation_test_is_sound_and_exact_with_its_fallback(rvec, scale, seed, reflect, odd, dtype) -> None:
+    """The P · V kernel's shortcut (norms, r0 · r1 and r2 - r0 × r1 within tolerance/8) never
+    accepts a matrix check_rotation refuses; with its fallback it accepts exactly what
+    check_rotation accepts."""
+    R = camcal.rotation_from_rvec(np.array(rvec))
+    noise = np.random.default_rng(seed).normal(size=(3, 3)) * scale
+    R = R + noise * (np.abs(noise) < 3 * ROTATION_TOLERANCE)
+    if reflect:
+        R[2] *= -1
+    if odd is not None:
+        R[seed % 3, seed % 2] = odd
+    valid = np.broadcast_to(rotations(1, seed % 100)[0], (5, 3, 3))
+    batch = np.concatenate([valid, R[None]]).astype(dtype)
+    rows = np.ascontiguousarray(batch.transpose(1, 2, 0))
+    try:
+        check_rotation(np, batch)
+        accepted = True
+    except CamcalError:
+        accepted = False
+    tolerance = rotation_tolerance(dtype)
+    assert kernels._rotations_plain(rows, tolerance) == accepted
+    with pytest.MonkeyPatch.context() as patch:  # the shortcut alone
+        patch.setattr(kernels, "rotations_plainly_valid", lambda r, tolerance: False)
+        shortcut = kernels._rotations_plain(rows, tolerance)
+    assert not shortcut or accepted
+    if scale < 1e-7 and odd is None and not reflect:  # a rotation to 7 digits takes the shortcut
+        assert shortcut
