@@ -119,29 +119,30 @@ def _rotations_plain(r: np.ndarray, tolerance: float) -> bool:
         return rotations_plainly_valid(r, tolerance)
     margin = tolerance / 8
     (a, b, c), (d, f, g) = r[:2]
+    m = r.shape[-1]
+    bounds = np.empty((6, m), dtype=r.dtype)  # |r0|² - 1, |r1|² - 1, r0 · r1, r2 - r0 × r1
+    term = np.empty((2, m), dtype=r.dtype)
     with np.errstate(all="ignore"):
-        norms = r[:2, 0] * r[:2, 0]  # |r0|², |r1|²
-        term = r[:2, 1] * r[:2, 1]
+        norms = bounds[:2]
+        np.multiply(r[:2, 0], r[:2, 0], out=norms)
+        np.multiply(r[:2, 1], r[:2, 1], out=term)
         norms += term
         np.multiply(r[:2, 2], r[:2, 2], out=term)
         norms += term
         norms -= 1.0
-        if not (norms.max() <= margin and norms.min() >= -margin):
-            return rotations_plainly_valid(r, tolerance)
-        dot = a * d  # r0 · r1
+        dot = bounds[2]
+        np.multiply(a, d, out=dot)
         np.multiply(b, f, out=term[0])
         dot += term[0]
         np.multiply(c, g, out=term[0])
         dot += term[0]
-        if not (dot.max() <= margin and dot.min() >= -margin):
-            return rotations_plainly_valid(r, tolerance)
-        cross = np.empty_like(r[2])  # r0 × r1 = (b g - c f, c d - a g, a f - b d)
+        cross = bounds[3:]  # r0 × r1 = (b g - c f, c d - a g, a f - b d)
         for k, (x, y, u, v) in enumerate(((b, g, c, f), (c, d, a, g), (a, f, b, d))):
             np.multiply(x, y, out=cross[k])
             np.multiply(u, v, out=term[0])
             cross[k] -= term[0]
         np.subtract(r[2], cross, out=cross)
-        if not (cross.max() <= margin and cross.min() >= -margin):
+        if not (bounds.max() <= margin and bounds.min() >= -margin):
             return rotations_plainly_valid(r, tolerance)
     return True
 
@@ -177,24 +178,21 @@ def view_projection_into(
     fx, fy, px, py, w, h, s = camera
     a, b = depth
     y = space.y_sign
-    # coefficients of r1 and r2 in M0 and M1: [[-m01, -m02], [-y m11, -y m12]]
-    coefficients = np.empty((2, 2, m), dtype=dtype)
-    np.negative((0.0 - 2 * s) / w, out=coefficients[0, 0])
-    np.negative((w - 2 * px) / w, out=coefficients[0, 1])
+    # coefficients of r1 and r2 in M0 and M1: [[-m01, -m02], [-y m11, -y m12]] (a shared
+    # camera's stay scalars)
+    c00, c01 = np.negative((0.0 - 2 * s) / w), np.negative((w - 2 * px) / w)
     if y > 0:
-        np.negative(2 * fy / h, out=coefficients[1, 0])
-        np.negative((2 * py - h) / h, out=coefficients[1, 1])
+        c10, c11 = np.negative(2 * fy / h), np.negative((2 * py - h) / h)
     else:
-        np.divide(2 * fy, h, out=coefficients[1, 0])
-        np.divide(2 * py - h, h, out=coefficients[1, 1])
+        c10, c11 = np.divide(2 * fy, h), np.divide(2 * py - h, h)
     term = np.empty((4, m), dtype=dtype)  # one c_ij r_(j+1) at a time, in cache
     np.multiply(rows[0], 2 * fx / w, out=result[0])  # M0 over r0 (in result[1])
-    np.multiply(rows[1], coefficients[0, 0], out=term)
+    np.multiply(rows[1], c00, out=term)
     result[0] += term
-    np.multiply(rows[2], coefficients[0, 1], out=term)
+    np.multiply(rows[2], c01, out=term)
     result[0] += term
-    np.multiply(rows[1], coefficients[1, 0], out=result[1])  # M1 over r0 (no longer needed)
-    np.multiply(rows[2], coefficients[1, 1], out=term)
+    np.multiply(rows[1], c10, out=result[1])  # M1 over r0 (no longer needed)
+    np.multiply(rows[2], c11, out=term)
     result[1] += term
     np.multiply(rows[2], a, out=result[2])  # M2 over r1, from r2
     result[2, 3] += b
