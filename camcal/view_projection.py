@@ -134,11 +134,11 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array], offset: float)
         )
         return target.reshape(*batch, 4, 4)
 
-    # a kernel of some sixty operations: blocks of 8192 cameras cut their per-block cost
+    # a kernel of some fifty operations: blocks of 12,288 cameras cut their per-block cost
     return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4), block_bytes=PV_BLOCK_BYTES)
 
 
-PV_BLOCK_BYTES = 1 << 21
+PV_BLOCK_BYTES = 3 << 20
 
 
 def view_projection_rows(p: tuple[Any, ...], v0: Any, v1: Any, v2: Any) -> tuple[Any, Any, Any, Any]:
