@@ -114,6 +114,7 @@ def _rotations_plain(r: np.ndarray, tolerance: float) -> bool:
     within √3 ε (1 + ε), and det R = c · r2 >= 1 - 2ε - ε² - √3 ε (1 + ε) > 0; the rounding
     of either computation (a few ulp of numbers below 2) is far inside the margins. NaN,
     inf and overflow fail every bound. Float64 and float32 only (other dtypes: the full test).
+    The caller holds ``np.errstate(all="ignore")`` (a huge or NaN entry overflows quietly).
     """
     if r.dtype != np.float64 and r.dtype != np.float32:
         return rotations_plainly_valid(r, tolerance)
@@ -122,28 +123,27 @@ def _rotations_plain(r: np.ndarray, tolerance: float) -> bool:
     m = r.shape[-1]
     bounds = np.empty((6, m), dtype=r.dtype)  # |r0|² - 1, |r1|² - 1, r0 · r1, r2 - r0 × r1
     term = np.empty((2, m), dtype=r.dtype)
-    with np.errstate(all="ignore"):
-        norms = bounds[:2]
-        np.multiply(r[:2, 0], r[:2, 0], out=norms)
-        np.multiply(r[:2, 1], r[:2, 1], out=term)
-        norms += term
-        np.multiply(r[:2, 2], r[:2, 2], out=term)
-        norms += term
-        norms -= 1.0
-        dot = bounds[2]
-        np.multiply(a, d, out=dot)
-        np.multiply(b, f, out=term[0])
-        dot += term[0]
-        np.multiply(c, g, out=term[0])
-        dot += term[0]
-        cross = bounds[3:]  # r0 × r1 = (b g - c f, c d - a g, a f - b d)
-        for k, (x, y, u, v) in enumerate(((b, g, c, f), (c, d, a, g), (a, f, b, d))):
-            np.multiply(x, y, out=cross[k])
-            np.multiply(u, v, out=term[0])
-            cross[k] -= term[0]
-        np.subtract(r[2], cross, out=cross)
-        if not (bounds.max() <= margin and bounds.min() >= -margin):
-            return rotations_plainly_valid(r, tolerance)
+    norms = bounds[:2]
+    np.multiply(r[:2, 0], r[:2, 0], out=norms)
+    np.multiply(r[:2, 1], r[:2, 1], out=term)
+    norms += term
+    np.multiply(r[:2, 2], r[:2, 2], out=term)
+    norms += term
+    norms -= 1.0
+    dot = bounds[2]
+    np.multiply(a, d, out=dot)
+    np.multiply(b, f, out=term[0])
+    dot += term[0]
+    np.multiply(c, g, out=term[0])
+    dot += term[0]
+    cross = bounds[3:]  # r0 × r1 = (b g - c f, c d - a g, a f - b d)
+    for k, (x, y, u, v) in enumerate(((b, g, c, f), (c, d, a, g), (a, f, b, d))):
+        np.multiply(x, y, out=cross[k])
+        np.multiply(u, v, out=term[0])
+        cross[k] -= term[0]
+    np.subtract(r[2], cross, out=cross)
+    if not (bounds.max() <= margin and bounds.min() >= -margin):
+        return rotations_plainly_valid(r, tolerance)
     return True
 
 
@@ -159,7 +159,8 @@ def view_projection_into(
     """P · V of one block, ``out`` ``(m, 4, 4)`` for ``R`` ``(m, 3, 3)``, ``t`` ``(m, 3)``
     and camera values of batch ``(m,)`` or ``()``; checks every ``R``: when they are not
     plainly rotations, ``checked()`` runs :func:`camcal._checks.check_rotation` on them as the
-    caller holds them (naming the first that is not one).
+    caller holds them (naming the first that is not one). Called under
+    ``np.errstate(all="ignore")``, once for all blocks (:func:`_rotations_plain`).
 
     :func:`camcal.view_projection.view_projection_rows` on V's rows v0 = r0, v1 = -r1,
     v2 = h r2 (r_i = [R_i, t_i]) with the signs folded into P's entries, which is exact:

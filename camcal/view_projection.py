@@ -134,8 +134,10 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array], offset: float)
         )
         return target.reshape(*batch, 4, 4)
 
-    # a kernel of some fifty operations: blocks of 12,288 cameras cut their per-block cost
-    return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4), block_bytes=PV_BLOCK_BYTES)
+    # a kernel of some fifty operations: blocks of 12,288 cameras cut their per-block cost;
+    # its rotation test may overflow on a matrix that is no rotation (then refused by name)
+    with np.errstate(all="ignore"):
+        return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4), block_bytes=PV_BLOCK_BYTES)
 
 
 PV_BLOCK_BYTES = 3 << 20

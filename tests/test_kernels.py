@@ -177,8 +177,9 @@ def test_kernel_rotation_test_is_sound_and_exact_with_its_fallback(rvec, scale, 
     except CamcalError:
         accepted = False
     tolerance = rotation_tolerance(dtype)
-    assert kernels._rotations_plain(rows, tolerance) == accepted
-    with pytest.MonkeyPatch.context() as patch:  # the shortcut alone
+    with np.errstate(all="ignore"):  # as view_projection_from_camera calls it
+        assert kernels._rotations_plain(rows, tolerance) == accepted
+    with pytest.MonkeyPatch.context() as patch, np.errstate(all="ignore"):  # the shortcut alone
         patch.setattr(kernels, "rotations_plainly_valid", lambda r, tolerance: False)
         shortcut = kernels._rotations_plain(rows, tolerance)
     assert not shortcut or accepted
