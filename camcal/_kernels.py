@@ -222,42 +222,42 @@ def matrix_terms_into(
     reductions on the same values (the bounds of ``perspective_terms``' matrix product, the
     signs as minima); when one fails, ``checked()`` runs ``perspective_terms`` on the block as
     the caller holds it (so the error names the matrix by its index there) and gives its
-    terms."""
+    terms. Called under ``np.errstate(all="ignore")``, once for all blocks (the bounds of a
+    matrix with huge or NaN entries overflow quietly; such a matrix is refused by name)."""
     m = P.shape[0]
     dtype = P.dtype
     hand, y = space.forward_sign, space.y_sign
     z_near, z_far = space.ndc_depth_near_far
     flat = P.reshape(m, 16)
-    with np.errstate(all="ignore"):
-        sums = np.abs(flat) @ _ABS_SUMS.astype(dtype, copy=False)
-        total, structural = sums[:, 0], sums[:, 1]
-        plain = bool(total.max() < math.inf) and (
-            structural.max() == 0 or bool(np.all(structural <= 64 * float(np.finfo(dtype).eps) * total))
+    sums = np.abs(flat) @ _ABS_SUMS.astype(dtype, copy=False)
+    total, structural = sums[:, 0], sums[:, 1]
+    plain = bool(total.max() < math.inf) and (
+        structural.max() == 0 or bool(np.all(structural <= 64 * float(np.finfo(dtype).eps) * total))
+    )
+    scale = flat[:, 14] * hand
+    plain = plain and bool(scale.all())
+    if plain:
+        q = np.empty((7, m), dtype=dtype)
+        for rows, columns in ((slice(0, 3), slice(0, 3)), (slice(3, 5), slice(5, 7)), (slice(5, 7), slice(10, 12))):
+            np.divide(flat[:, columns].T, scale, out=q[rows])
+        m00, m01, m02, m11, m12, q22, b = q
+        if hand > 0:  # m02 = -h Q02, m12 = -h y Q12: exact negations
+            m02 = np.negative(m02)
+        if y < 0:
+            m11 = np.negative(m11)
+        if -hand * y < 0:
+            m12 = np.negative(m12)
+        a = q22 if hand > 0 else np.negative(q22)
+        plain = bool(m00.min() > 0 and m11.min() > 0 and b.all())
+    if plain:
+        inverse_near = (z_near - a) / b
+        inverse_far = (z_far - a) / b
+        lowest = inverse_far.min()
+        plain = bool(
+            inverse_near.min() > 0
+            and (lowest >= 0 or np.all(inverse_far >= -far_slack(float(np.finfo(dtype).eps), a, b, z_far)))
+            and np.all(inverse_far < inverse_near)
         )
-        scale = flat[:, 14] * hand
-        plain = plain and bool(scale.all())
-        if plain:
-            q = np.empty((7, m), dtype=dtype)
-            for rows, columns in ((slice(0, 3), slice(0, 3)), (slice(3, 5), slice(5, 7)), (slice(5, 7), slice(10, 12))):
-                np.divide(flat[:, columns].T, scale, out=q[rows])
-            m00, m01, m02, m11, m12, q22, b = q
-            if hand > 0:  # m02 = -h Q02, m12 = -h y Q12: exact negations
-                m02 = np.negative(m02)
-            if y < 0:
-                m11 = np.negative(m11)
-            if -hand * y < 0:
-                m12 = np.negative(m12)
-            a = q22 if hand > 0 else np.negative(q22)
-            plain = bool(m00.min() > 0 and m11.min() > 0 and b.all())
-        if plain:
-            inverse_near = (z_near - a) / b
-            inverse_far = (z_far - a) / b
-            lowest = inverse_far.min()
-            plain = bool(
-                inverse_near.min() > 0
-                and (lowest >= 0 or np.all(inverse_far >= -far_slack(float(np.finfo(dtype).eps), a, b, z_far)))
-                and np.all(inverse_far < inverse_near)
-            )
     if not plain:  # the element-wise checks name the matrix (or accept what the bounds could not)
         terms = [np.reshape(v, -1) for v in checked()]
         m00, m01, m02, m11, m12 = terms[:5]

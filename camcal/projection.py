@@ -323,7 +323,8 @@ def _intrinsics_numpy(P: Any, w: Any, h: Any, offset: float, space: ClipSpace) -
             matrix_terms_into(target, flat(P, batch, (4, 4)), flat(w, batch), flat(h, batch), offset, space, checked)
         return tuple(v.reshape(batch) for v in target)
 
-    return in_blocks(block, [P, w, h], tails=[2, 0, 0], output_tail=(), outputs=7)
+    with np.errstate(all="ignore"):
+        return in_blocks(block, [P, w, h], tails=[2, 0, 0], output_tail=(), outputs=7)
 
 
 def frustum_from_intrinsics(K: Intrinsics, near: Any, far: Any, *, pixel_convention: str = "opencv") -> Frustum:
