@@ -270,20 +270,23 @@ def matrix_terms_into(
         else:
             np.copyto(out[6], reciprocal(np, np.where(inverse_far > 0, inverse_far, 0.0)))
     fx, fy, cx, cy, skew = out[:5]
-    np.multiply(m00, w, out=fx)  # camera_from_terms: m00 w / 2, m11 h / 2, ...
-    fx /= 2
+    # camera_from_terms: m00 w / 2, m11 h / 2, ..., with x / 2 as x * 0.5 (the same correctly
+    # rounded value for every x) and x - 0.0 (x, signed zeros included) left out
+    np.multiply(m00, w, out=fx)
+    fx *= 0.5
     np.multiply(m11, h, out=fy)
-    fy /= 2
+    fy *= 0.5
     np.subtract(1, m02, out=cx)  # w (1 - m02) / 2 - offset
     cx *= w
-    cx /= 2
-    cx -= offset
+    cx *= 0.5
     np.add(1, m12, out=cy)  # h (1 + m12) / 2 - offset
     cy *= h
-    cy /= 2
-    cy -= offset
+    cy *= 0.5
+    if offset != 0.0 or math.copysign(1.0, offset) < 0:  # x - (+0.0) is x; x - (-0.0) is x + 0.0
+        cx -= offset
+        cy -= offset
     if m01.any():
         np.multiply(m01, w, out=skew)  # 0.0 - m01 w / 2
-        skew /= 2
+        skew *= 0.5
         np.subtract(0.0, skew, out=skew)
     # else 0.0 - (±0 w) / 2 is +0.0, whatever the signs: skew stays as given (zero-filled)
