@@ -169,7 +169,8 @@ def test_kernel_rotation_test_is_sound_and_exact_with_its_fallback(rvec, scale, 
     if odd is not None:
         R[seed % 3, seed % 2] = odd
     valid = np.broadcast_to(rotations(1, seed % 100)[0], (5, 3, 3))
-    batch = np.concatenate([valid, R[None]]).astype(dtype)
+    with np.errstate(over="ignore"):  # 1e300 is inf in float32
+        batch = np.concatenate([valid, R[None]]).astype(dtype)
     rows = np.ascontiguousarray(batch.transpose(1, 2, 0))
     try:
         check_rotation(np, batch)
