@@ -100,6 +100,53 @@ def projection_into(
     return out
 
 
+def _rotations_plain(r: np.ndarray, tolerance: float) -> bool:
+    """True when every matrix of a block is a rotation by
+    :func:`camcal._checks.check_rotation`'s rule (max |RRᵀ - I| <= ``tolerance``,
+    determinant > 0); ``r`` ``(3, 3, m)`` holds the entries R[i, k] as rows (structure of
+    arrays). False says only "not plainly" (the caller's check decides and names the matrix).
+
+    A sufficient test in fewer operations than the six Gram entries and the determinant
+    (:func:`camcal._checks.rotations_plainly_valid`, which decides when it fails): with
+    ε = tolerance/8, |r0|² - 1, |r1|² - 1, r0 · r1 within ±ε and every entry of r2 - r0 × r1
+    within ±ε. Then c = r0 × r1 has | |c|² - 1 | <= 2ε + ε², so |r2|² - 1 is within
+    2ε + ε² + 2√3 ε (1 + ε) + 3ε² < 0.69 tolerance, r0 · r2 = r0 · (r2 - c) and r1 · r2
+    within √3 ε (1 + ε), and det R = c · r2 >= 1 - 2ε - ε² - √3 ε (1 + ε) > 0; the rounding
+    of either computation (a few ulp of numbers below 2) is far inside the margins. NaN,
+    inf and overflow fail every bound. Float64 and float32 only (other dtypes: the full test).
+    The caller holds ``np.errstate(all="ignore")`` (a huge or NaN entry overflows quietly).
+    """
+    if r.dtype != np.float64 and r.dtype != np.float32:
+        return rotations_plainly_valid(r, tolerance)
+    margin = tolerance / 8
+    (a, b, c), (d, f, g) = r[:2]
+    m = r.shape[-1]
+    bounds = np.empty((6, m), dtype=r.dtype)  # |r0|² - 1, |r1|² - 1, r0 · r1, r2 - r0 × r1
+    term = np.empty((2, m), dtype=r.dtype)
+    norms = bounds[:2]
+    np.multiply(r[:2, 0], r[:2, 0], out=norms)
+    np.multiply(r[:2, 1], r[:2, 1], out=term)
+    norms += term
+    np.multiply(r[:2, 2], r[:2, 2], out=term)
+    norms += term
+    norms -= 1.0
+    dot = bounds[2]
+    np.multiply(a, d, out=dot)
+    np.multiply(b, f, out=term[0])
+    dot += term[0]
+    np.multiply(c, g, out=term[0])
+    dot += term[0]
+    cross = bounds[3:]  # r0 × r1 = (b g - c f, c d - a g, a f - b d)
+    for k, (x, y, u, v) in enumerate(((b, g, c, f), (c, d, a, g), (a, f, b, d))):
+        np.multiply(x, y, out=cross[k])
+        np.multiply(u, v, out=term[0])
+        cross[k] -= term[0]
+    np.subtract(r[2], cross, out=cross)
+    if not (bounds.max() <= margin and bounds.min() >= -margin):
+        return rotations_plainly_valid(r, tolerance)
+    return True
+
+
 def view_projection_into(
     out: np.ndarray,
     camera: tuple[Float, ...],
@@ -112,7 +159,8 @@ def view_projection_into(
     """P · V of one block, ``out`` ``(m, 4, 4)`` for ``R`` ``(m, 3, 3)``, ``t`` ``(m, 3)``
     and camera values of batch ``(m,)`` or ``()``; checks every ``R``: when they are not
     plainly rotations, ``checked()`` runs :func:`camcal._checks.check_rotation` on them as the
-    caller holds them (naming the first that is not one).
+    caller holds them (naming the first that is not one). Called under
+    ``np.errstate(all="ignore")``, once for all blocks (:func:`_rotations_plain`).
 
     :func:`camcal.view_projection.view_projection_rows` on V's rows v0 = r0, v1 = -r1,
     v2 = h r2 (r_i = [R_i, t_i]) with the signs folded into P's entries, which is exact:
@@ -126,26 +174,27 @@ def view_projection_into(
     rows = result[1:]
     rows[:, :3] = R.transpose(1, 2, 0)
     rows[:, 3] = t.T
-    if not rotations_plainly_valid(rows[:, :3], rotation_tolerance(dtype)):
+    if not _rotations_plain(rows[:, :3], rotation_tolerance(dtype)):
         checked()
     fx, fy, px, py, w, h, s = camera
     a, b = depth
     y = space.y_sign
-    # coefficients of r1 and r2 in M0 and M1: [[-m01, -m02], [-y m11, -y m12]]
-    coefficients = np.empty((2, 2, m), dtype=dtype)
-    np.negative((0.0 - 2 * s) / w, out=coefficients[0, 0])
-    np.negative((w - 2 * px) / w, out=coefficients[0, 1])
+    # coefficients of r1 and r2 in M0 and M1: [[-m01, -m02], [-y m11, -y m12]] (a shared
+    # camera's stay scalars)
+    c00, c01 = np.negative((0.0 - 2 * s) / w), np.negative((w - 2 * px) / w)
     if y > 0:
-        np.negative(2 * fy / h, out=coefficients[1, 0])
-        np.negative((2 * py - h) / h, out=coefficients[1, 1])
+        c10, c11 = np.negative(2 * fy / h), np.negative((2 * py - h) / h)
     else:
-        np.divide(2 * fy, h, out=coefficients[1, 0])
-        np.divide(2 * py - h, h, out=coefficients[1, 1])
-    terms = coefficients[:, :, None, :] * rows[None, 1:]  # (2, 2, 4, m): c_ij r_(j+1)
+        c10, c11 = np.divide(2 * fy, h), np.divide(2 * py - h, h)
+    term = np.empty((4, m), dtype=dtype)  # one c_ij r_(j+1) at a time, in cache
     np.multiply(rows[0], 2 * fx / w, out=result[0])  # M0 over r0 (in result[1])
-    result[0] += terms[0, 0]
-    result[0] += terms[0, 1]
-    np.add(terms[1, 0], terms[1, 1], out=result[1])  # M1 over r0 (no longer needed)
+    np.multiply(rows[1], c00, out=term)
+    result[0] += term
+    np.multiply(rows[2], c01, out=term)
+    result[0] += term
+    np.multiply(rows[1], c10, out=result[1])  # M1 over r0 (no longer needed)
+    np.multiply(rows[2], c11, out=term)
+    result[1] += term
     np.multiply(rows[2], a, out=result[2])  # M2 over r1, from r2
     result[2, 3] += b
     # M3 = r2, already in result[3]
@@ -166,48 +215,49 @@ def matrix_terms_into(
     checked: Callable[[], Any],
 ) -> None:
     """``(fx, fy, cx, cy, skew, near, far)`` of a block of render projection matrices ``P``
-    ``(m, 4, 4)`` written into the seven ``(m,)`` arrays ``out``:
+    ``(m, 4, 4)`` written into the seven ``(m,)`` arrays ``out`` (the skew, ``out[4]``,
+    zero-filled by the caller: it is written only where a matrix has a skew term):
     :func:`camcal._perspective.perspective_terms`, then
     :func:`camcal.projection.camera_from_terms`, the same operations. Its checks run as block
     reductions on the same values (the bounds of ``perspective_terms``' matrix product, the
     signs as minima); when one fails, ``checked()`` runs ``perspective_terms`` on the block as
     the caller holds it (so the error names the matrix by its index there) and gives its
-    terms."""
+    terms. Called under ``np.errstate(all="ignore")``, once for all blocks (the bounds of a
+    matrix with huge or NaN entries overflow quietly; such a matrix is refused by name)."""
     m = P.shape[0]
     dtype = P.dtype
     hand, y = space.forward_sign, space.y_sign
     z_near, z_far = space.ndc_depth_near_far
     flat = P.reshape(m, 16)
-    with np.errstate(all="ignore"):
-        sums = np.abs(flat) @ _ABS_SUMS.astype(dtype, copy=False)
-        total, structural = sums[:, 0], sums[:, 1]
-        plain = bool(total.max() < math.inf) and (
-            structural.max() == 0 or bool(np.all(structural <= 64 * float(np.finfo(dtype).eps) * total))
+    sums = np.abs(flat) @ _ABS_SUMS.astype(dtype, copy=False)
+    total, structural = sums[:, 0], sums[:, 1]
+    plain = bool(total.max() < math.inf) and (
+        structural.max() == 0 or bool(np.all(structural <= 64 * float(np.finfo(dtype).eps) * total))
+    )
+    scale = flat[:, 14] * hand
+    plain = plain and bool(scale.all())
+    if plain:
+        q = np.empty((7, m), dtype=dtype)
+        for rows, columns in ((slice(0, 3), slice(0, 3)), (slice(3, 5), slice(5, 7)), (slice(5, 7), slice(10, 12))):
+            np.divide(flat[:, columns].T, scale, out=q[rows])
+        m00, m01, m02, m11, m12, q22, b = q
+        if hand > 0:  # m02 = -h Q02, m12 = -h y Q12: exact negations
+            m02 = np.negative(m02)
+        if y < 0:
+            m11 = np.negative(m11)
+        if -hand * y < 0:
+            m12 = np.negative(m12)
+        a = q22 if hand > 0 else np.negative(q22)
+        plain = bool(m00.min() > 0 and m11.min() > 0 and b.all())
+    if plain:
+        inverse_near = (z_near - a) / b
+        inverse_far = (z_far - a) / b
+        lowest = inverse_far.min()
+        plain = bool(
+            inverse_near.min() > 0
+            and (lowest >= 0 or np.all(inverse_far >= -far_slack(float(np.finfo(dtype).eps), a, b, z_far)))
+            and np.all(inverse_far < inverse_near)
         )
-        scale = flat[:, 14] * hand
-        plain = plain and bool(scale.all())
-        if plain:
-            q = np.empty((7, m), dtype=dtype)
-            for rows, columns in ((slice(0, 3), slice(0, 3)), (slice(3, 5), slice(5, 7)), (slice(5, 7), slice(10, 12))):
-                np.divide(flat[:, columns].T, scale, out=q[rows])
-            m00, m01, m02, m11, m12, q22, b = q
-            if hand > 0:  # m02 = -h Q02, m12 = -h y Q12: exact negations
-                m02 = np.negative(m02)
-            if y < 0:
-                m11 = np.negative(m11)
-            if -hand * y < 0:
-                m12 = np.negative(m12)
-            a = q22 if hand > 0 else np.negative(q22)
-            plain = bool(m00.min() > 0 and m11.min() > 0 and b.all())
-        if plain:
-            inverse_near = (z_near - a) / b
-            inverse_far = (z_far - a) / b
-            lowest = inverse_far.min()
-            plain = bool(
-                inverse_near.min() > 0
-                and (lowest >= 0 or np.all(inverse_far >= -far_slack(float(np.finfo(dtype).eps), a, b, z_far)))
-                and np.all(inverse_far < inverse_near)
-            )
     if not plain:  # the element-wise checks name the matrix (or accept what the bounds could not)
         terms = [np.reshape(v, -1) for v in checked()]
         m00, m01, m02, m11, m12 = terms[:5]
@@ -220,21 +270,23 @@ def matrix_terms_into(
         else:
             np.copyto(out[6], reciprocal(np, np.where(inverse_far > 0, inverse_far, 0.0)))
     fx, fy, cx, cy, skew = out[:5]
-    np.multiply(m00, w, out=fx)  # camera_from_terms: m00 w / 2, m11 h / 2, ...
-    fx /= 2
+    # camera_from_terms: m00 w / 2, m11 h / 2, ..., with x / 2 as x * 0.5 (the same correctly
+    # rounded value for every x) and x - 0.0 (x, signed zeros included) left out
+    np.multiply(m00, w, out=fx)
+    fx *= 0.5
     np.multiply(m11, h, out=fy)
-    fy /= 2
+    fy *= 0.5
     np.subtract(1, m02, out=cx)  # w (1 - m02) / 2 - offset
     cx *= w
-    cx /= 2
-    cx -= offset
+    cx *= 0.5
     np.add(1, m12, out=cy)  # h (1 + m12) / 2 - offset
     cy *= h
-    cy /= 2
-    cy -= offset
+    cy *= 0.5
+    if offset != 0.0 or math.copysign(1.0, offset) < 0:  # x - (+0.0) is x; x - (-0.0) is x + 0.0
+        cx -= offset
+        cy -= offset
     if m01.any():
         np.multiply(m01, w, out=skew)  # 0.0 - m01 w / 2
-        skew /= 2
+        skew *= 0.5
         np.subtract(0.0, skew, out=skew)
-    else:  # 0.0 - (±0 w) / 2 is +0.0, whatever the signs
-        skew.fill(0.0)
+    # else 0.0 - (±0 w) / 2 is +0.0, whatever the signs: skew stays as given (zero-filled)

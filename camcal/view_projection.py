@@ -122,7 +122,8 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array], offset: float)
         depth = shared if shared is not None else plane_terms(n, f, space)
         if count == 0:
             return np.zeros((*batch, 4, 4), dtype=dtype)
-        check_finite(np, t, "t")
+        if not (t.max() < math.inf and t.min() > -math.inf):  # two reductions (NaN fails); the check names the entry
+            check_finite(np, t, "t")
         camera[2], camera[3] = camera[2] + offset, camera[3] + offset
         given = [flat(v, batch) for v in (*camera, *depth)]
         given_R = R
@@ -133,11 +134,13 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array], offset: float)
         )
         return target.reshape(*batch, 4, 4)
 
-    # a kernel of some sixty operations: blocks of 8192 cameras cut their per-block cost
-    return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4), block_bytes=PV_BLOCK_BYTES)
+    # a kernel of some fifty operations: blocks of 12,288 cameras cut their per-block cost;
+    # its rotation test may overflow on a matrix that is no rotation (then refused by name)
+    with np.errstate(all="ignore"):
+        return in_blocks(block, arrays, tails=[0] * 9 + [2, 1], output_tail=(4, 4), block_bytes=PV_BLOCK_BYTES)
 
 
-PV_BLOCK_BYTES = 1 << 21
+PV_BLOCK_BYTES = 3 << 20
 
 
 def view_projection_rows(p: tuple[Any, ...], v0: Any, v1: Any, v2: Any) -> tuple[Any, Any, Any, Any]:
