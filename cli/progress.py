@@ -10,7 +10,7 @@ import contextlib
 import sys
 import threading
 from collections.abc import Callable, Iterable, Iterator
-from typing import TypeVar
+from typing import Any, TypeVar
 
 __all__ = ["PROGRESS_AT_LEAST", "STATUS_AFTER_S", "counter", "progress", "status", "watched"]
 
@@ -27,6 +27,15 @@ def watched(quiet: bool) -> bool:
     """True when status lines are wanted: stderr is a terminal and ``--quiet`` is not given."""
     isatty = getattr(sys.stderr, "isatty", None)
     return not quiet and callable(isatty) and bool(isatty())
+
+
+def _tqdm() -> Any:
+    """tqdm's bar class, or None when tqdm is not installed (a one-line fallback is drawn)."""
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm
 
 
 @contextlib.contextmanager
@@ -60,10 +69,7 @@ def progress(items: Iterable[T], *, total: int, what: str, quiet: bool, unit: st
         yield from items
         return
     stream = sys.stderr
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        tqdm = None
+    tqdm = _tqdm()
     if tqdm is not None:
         with tqdm(items, total=total, desc=f"camcal: {what}", file=stream, leave=False, unit=unit) as bar:
             for item in bar:
@@ -95,10 +101,7 @@ def counter(
         yield lambda count: None
         return
     stream = sys.stderr
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        tqdm = None
+    tqdm = _tqdm()
     if tqdm is not None:
         with tqdm(total=total, desc=f"camcal: {what}", file=stream, leave=False, unit=unit, unit_scale=True) as bar:
             yield bar.update

@@ -30,6 +30,7 @@ import camcal
 from camcal.errors import CamcalError
 
 from . import output, progress
+from .to_gl_cmd import clip_space_fields
 
 SUFFIXES = (".npz", ".json")
 """The ``-o`` file types: an ``.npz`` of arrays or one ``.json`` document."""
@@ -281,14 +282,7 @@ def json_lines(
         "near": near_cell,
         "far": far_cell,
         "api": api,
-        "clip_space": {
-            "depth_range": space.depth_range,
-            "reversed_z": space.reversed_z,
-            "ndc_y": space.ndc_y,
-            "handedness": space.handedness,
-            "framebuffer_origin": space.framebuffer_origin,
-            "name": space.name,
-        },
+        "clip_space": clip_space_fields(space),
     }
     if matrices.view is not None and matrices.view_projection is not None:
         V, VP = lines.numbers(matrices.view), lines.numbers(matrices.view_projection)

@@ -103,16 +103,15 @@ def document(
         "near": output.number(near, "near"),
         "far": output.number(far, "far"),
         "api": api,
-        "clip_space": {
-            "depth_range": space.depth_range,
-            "reversed_z": space.reversed_z,
-            "ndc_y": space.ndc_y,
-            "handedness": space.handedness,
-            "framebuffer_origin": space.framebuffer_origin,
-            "name": space.name,
-        },
+        "clip_space": clip_space_fields(space),
     }
     return doc | (_posed(K, near, far, pixel_convention, space, pose) if pose is not None else {})
+
+
+def clip_space_fields(space: camcal.ClipSpace) -> dict[str, Any]:
+    """The ``clip_space`` object of the ``to-gl --json`` document."""
+    fields = ("depth_range", "reversed_z", "ndc_y", "handedness", "framebuffer_origin", "name")
+    return {field: getattr(space, field) for field in fields}
 
 
 def _posed(
