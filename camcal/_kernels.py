@@ -73,6 +73,15 @@ def plane_terms(n: np.ndarray, f: np.ndarray, space: ClipSpace) -> tuple[Float, 
     return depth_row(np, n, f, space)
 
 
+def shared_plane_terms(arrays: list[Any], space: ClipSpace) -> tuple[tuple[Float, Float] | None, np.dtype]:
+    """For :func:`camcal.projection.camera_arrays` ``arrays`` (near, far at 7 and 8): the
+    :func:`plane_terms` of planes that the whole batch shares (checked once), else ``None``
+    (each block checks its own), and the result dtype."""
+    n, f = arrays[7], arrays[8]
+    shared = plane_terms(n, f, space) if n.size == 1 and f.size == 1 else None
+    return shared, np.result_type(*arrays)
+
+
 def projection_into(
     out: np.ndarray,
     camera: tuple[Float, ...],

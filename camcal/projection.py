@@ -24,7 +24,7 @@ import numpy as np
 
 from ._backend import SCALAR_TYPES, Array, as_python, coerce, dask_blocks, in_blocks, is_dask
 from ._checks import check_instance, check_intrinsics, check_near_far, check_rule, check_shape
-from ._kernels import flat, matrix_terms_into, plane_terms, projection_into
+from ._kernels import flat, matrix_terms_into, plane_terms, projection_into, shared_plane_terms
 from ._perspective import (
     PACK_4X4,
     PRESET_SIGNS,
@@ -206,9 +206,7 @@ def _projection_numpy(space: ClipSpace, arrays: list[Array], offset: float) -> A
     is 1/2 - o), in cache-sized blocks written into the output
     (:func:`camcal._kernels.projection_into`); planes shared by the whole batch are checked
     and turned into the depth row once."""
-    n, f = arrays[7], arrays[8]
-    shared = plane_terms(n, f, space) if n.size == 1 and f.size == 1 else None
-    dtype = np.result_type(*arrays)
+    shared, dtype = shared_plane_terms(arrays, space)
 
     def block(*values: Any, out: np.ndarray | None = None) -> Array:
         if out is None:

@@ -16,7 +16,7 @@ import numpy as np
 
 from ._backend import Array, dask_blocks, in_blocks, is_dask
 from ._checks import ROTATION_TOLERANCE, check_finite, check_near_far, check_rotation, check_shape
-from ._kernels import flat, plane_terms, view_projection_into
+from ._kernels import flat, plane_terms, shared_plane_terms, view_projection_into
 from ._perspective import PACK_4X4, depth_row, perspective_entries
 from .conventions import ClipSpace, clip_space
 from .intrinsics import Intrinsics, pixel_centre_offset
@@ -111,9 +111,7 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array], offset: float)
     (deferred: ``offset`` is 1/2 - o): in cache-sized blocks written into the output
     (:func:`camcal._kernels.view_projection_into`), with planes shared by the whole batch
     checked and turned into the depth row once."""
-    n, f = arrays[7], arrays[8]
-    shared = plane_terms(n, f, space) if n.size == 1 and f.size == 1 else None
-    dtype = np.result_type(*arrays)
+    shared, dtype = shared_plane_terms(arrays, space)
 
     def block(*values: Any, out: np.ndarray | None = None) -> Array:
         *camera, n, f, R, t = values
