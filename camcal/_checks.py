@@ -352,14 +352,11 @@ def rotations_plainly_valid(r: np.ndarray, tolerance: float) -> bool:
         cross = f * s
         cross -= g * q
         det = a * cross
-        np.multiply(g, p, out=cross)
-        cross -= d * s
-        cross *= b
-        det += cross
-        np.multiply(d, q, out=cross)
-        cross -= f * p
-        cross *= c
-        det += cross
+        for x, y, u, v, weight in ((g, p, d, s, b), (d, q, f, p, c)):  # + b (g p - d s) + c (d q - f p)
+            np.multiply(x, y, out=cross)
+            cross -= u * v
+            cross *= weight
+            det += cross
         return bool(det.min() > 0)
 
 
