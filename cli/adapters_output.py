@@ -20,17 +20,23 @@ if TYPE_CHECKING:  # camcal.formats loads every format's module: not on the to-g
 def planes(near: float | None, far: float | None, record: Camera | None) -> tuple[float, float]:
     """``--near`` / ``--far``, each taken from the file's bounds (``record.near``, ``record.far``,
     LLFF's poses_bounds.npy) when not given."""
-    if record is not None and record.near is not None:
-        near = record.near if near is None else near
-        far = record.far if far is None else far
+    bounds = None if record is None or record.near is None else (record.near, record.far)
+    return file_planes(near, far, bounds, from_file=record is not None)
+
+
+def file_planes(near: Any, far: Any, bounds: tuple[Any, Any] | None, *, from_file: bool) -> tuple[Any, Any]:
+    """``--near`` / ``--far`` (``near``, ``far``; None when not given), each replaced by the
+    file's ``bounds`` (near, far: numbers or per-camera arrays) when not given; an error
+    line naming the flags still missing."""
+    if bounds is not None:
+        near = bounds[0] if near is None else near
+        far = bounds[1] if far is None else far
     missing = [flag for flag, value in (("--near", near), ("--far", far)) if value is None]
     if missing:
         raise CamcalError(
             f"the following arguments are required: {', '.join(missing)}"
-            + (" (the camera file has no depth bounds to use)" if record is not None else "")
+            + (" (the camera file has no depth bounds to use)" if from_file else "")
         )
-    assert near is not None
-    assert far is not None
     return near, far
 
 

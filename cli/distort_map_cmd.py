@@ -110,14 +110,7 @@ def run(args: argparse.Namespace) -> int:
     K = result.render_intrinsics
     camera = record.intrinsics
     kind = "cubemap" if result.is_cubemap else "pinhole"
-    intrinsics = {
-        "fx": float(K.fx),
-        "fy": float(K.fy),
-        "cx": float(K.cx),
-        "cy": float(K.cy),
-        "width": int(K.width),
-        "height": int(K.height),
-    }
+    intrinsics = output.intrinsics_fields(K, skew=False)
     if args.json:
         print(
             output.dumps(

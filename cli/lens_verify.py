@@ -10,8 +10,6 @@ from typing import Any
 
 import numpy as np
 
-from camcal.errors import CamcalError
-
 from . import output
 
 FLOOR_PX = 1e-6
@@ -25,7 +23,7 @@ def applies(record: Any, args: argparse.Namespace) -> bool:
 def plot_lens_fields(path: str, rows: Sequence[tuple[str, Any, Any]], *, title: str, bound_px: float) -> None:
     """Write ``path``: per row (label, residual through the lens path, residual of the plain
     pinhole render), two heat maps on one log colour scale in pixels, the bound marked."""
-    from .plot import log_norm, pyplot
+    from .plot import log_norm, pyplot, save
 
     plt = pyplot()
     fields = [np.asarray(f, dtype=np.float64) for _, a, b in rows for f in (a, b)]
@@ -57,13 +55,7 @@ def plot_lens_fields(path: str, rows: Sequence[tuple[str, Any, Any]], *, title: 
     bar.set_label("|cv2.projectPoints (with the distortion) of the point drawn there − the pixel| (px)", fontsize=7)
     bar.ax.tick_params(labelsize=6)
     bar.ax.axhline(bound_px, color="red", linewidth=1.5)
-    figure.suptitle(title, fontsize=8)
-    try:
-        figure.savefig(path, dpi=110)
-    except OSError as error:
-        raise CamcalError(f"cannot write the plot {path!r}: {error.strerror or error}") from None
-    finally:
-        plt.close(figure)
+    save(plt, figure, path, title)
 
 
 def run(args: argparse.Namespace, record: Any, space: Any) -> int:

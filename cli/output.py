@@ -93,6 +93,13 @@ def emit_json(document: Any) -> None:
     print(dumps(document))
 
 
+def intrinsics_fields(K: Any, *, skew: bool = True) -> dict[str, Any]:
+    """One camera's fx, fy, cx, cy, width, height (and skew) as JSON numbers."""
+    fields = {name: float(getattr(K, name)) for name in ("fx", "fy", "cx", "cy")}
+    fields |= {"width": int(K.width), "height": int(K.height)}
+    return fields | ({"skew": float(K.skew)} if skew else {})
+
+
 def rows(M: Any) -> list[list[float]]:
     """A 4x4 matrix as 4 lists of 4 floats (row-major)."""
     return [[float(v) for v in row] for row in np.asarray(M, dtype=np.float64)]

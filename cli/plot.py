@@ -100,6 +100,12 @@ def plot_error_fields(
         va="center",
         transform=bar.ax.get_yaxis_transform(),
     )
+    save(plt, figure, path, title)
+
+
+def save(plt: Any, figure: Any, path: str, title: str) -> None:
+    """Title ``figure``, write it to ``path`` (PNG, 110 dpi) and close it; an unwritable path
+    is a :class:`CamcalError` naming it."""
     figure.suptitle(title, fontsize=8)
     try:
         figure.savefig(path, dpi=110)

@@ -29,7 +29,7 @@ import numpy as np
 import camcal
 from camcal.errors import CamcalError
 
-from . import output, progress
+from . import adapters_output, output, progress
 from .to_gl_cmd import clip_space_fields
 
 SUFFIXES = (".npz", ".json")
@@ -112,15 +112,8 @@ def check_flags(args: argparse.Namespace) -> None:
 def planes(args: argparse.Namespace, batch: camcal.CameraBatch) -> tuple[np.ndarray, np.ndarray]:
     """(N,) near and far: ``--near`` / ``--far``, each taken from the file's per-image bounds
     (LLFF) when not given (as ``to-gl --input`` takes one record's)."""
-    near, far = args.near, args.far
-    if batch.near is not None and batch.far is not None:
-        near = batch.near if near is None else near
-        far = batch.far if far is None else far
-    missing = [flag for flag, value in (("--near", near), ("--far", far)) if value is None]
-    if missing:
-        raise CamcalError(
-            f"the following arguments are required: {', '.join(missing)} (the camera file has no depth bounds to use)"
-        )
+    bounds = None if batch.near is None or batch.far is None else (batch.near, batch.far)
+    near, far = adapters_output.file_planes(args.near, args.far, bounds, from_file=True)
     n = len(batch)
     return np.broadcast_to(np.asarray(near, dtype=np.float64), (n,)), np.broadcast_to(
         np.asarray(far, dtype=np.float64), (n,)

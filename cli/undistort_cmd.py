@@ -105,15 +105,7 @@ def run(args: argparse.Namespace) -> int:
         "output": args.output,
         "maps": args.maps,
         "alpha": args.alpha,
-        "intrinsics": {
-            "fx": float(K.fx),
-            "fy": float(K.fy),
-            "cx": float(K.cx),
-            "cy": float(K.cy),
-            "width": int(K.width),
-            "height": int(K.height),
-            "skew": float(K.skew),
-        },
+        "intrinsics": output.intrinsics_fields(K),
         "pixel_convention": "opencv",
     }
     if args.json:
