@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -82,15 +82,20 @@ def excerpt(value: object, limit: int = 60) -> str:
     return f"{text[:half]}…{text[-half:]}{length}"
 
 
-@contextlib.contextmanager
-def block_offset(start: int, batch: tuple[int, ...], length: int) -> Iterator[None]:
+class block_offset:  # a context manager named as the function it replaces
     """Within this context, an index found by :func:`first_index` in an array whose leading
     axis has ``length`` (the block's rows, ``start`` … ``start + length - 1`` of the flattened
     ``batch``) is reported as the index in the whole ``batch``."""
-    _BLOCK.append((start, batch, length))
-    try:
-        yield
-    finally:
+
+    __slots__ = ("entry",)
+
+    def __init__(self, start: int, batch: tuple[int, ...], length: int) -> None:
+        self.entry = (start, batch, length)
+
+    def __enter__(self) -> None:
+        _BLOCK.append(self.entry)
+
+    def __exit__(self, *exc: object) -> None:
         _BLOCK.pop()
 
 
@@ -146,14 +151,29 @@ def check_rule(xp: Any, ok: Any, value: Any | Callable[[], Any], name: str, rule
         raise CamcalError(f"{name.format('')} must {rule}; got {first_failure(xp, ~ok, value, name)}")
 
 
+def _within(value: Any, low: float, high: float) -> bool:
+    """``low < value < high`` everywhere for a non-empty numpy float array, as a minimum and
+    a maximum (a NaN makes both NaN: False); False for anything else (the caller then checks
+    element by element)."""
+    return (
+        type(value) is np.ndarray
+        and value.dtype.kind == "f"
+        and value.size > 0
+        and bool(value.min() > low)
+        and bool(value.max() < high)
+    )
+
+
 def check_finite(xp: Any, value: Any, name: str) -> None:
     """``value`` finite everywhere (no NaN, no ±inf)."""
-    check_rule(xp, xp.isfinite(value), value, name, "be finite")
+    if not _within(value, -math.inf, math.inf):
+        check_rule(xp, xp.isfinite(value), value, name, "be finite")
 
 
 def check_positive(xp: Any, value: Any, name: str) -> None:
     """``value`` positive and finite everywhere."""
-    check_rule(xp, xp.isfinite(value) & (value > 0), value, name, "be positive and finite")
+    if not _within(value, 0.0, math.inf):
+        check_rule(xp, xp.isfinite(value) & (value > 0), value, name, "be positive and finite")
 
 
 def check_whole(xp: Any, value: Any, name: str, *, positive: bool = False) -> None:

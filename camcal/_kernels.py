@@ -27,7 +27,7 @@ import numpy as np
 
 from ._backend import reciprocal
 from ._checks import check_near_far, rotation_tolerance, rotations_plainly_valid
-from ._perspective import _SUMS, depth_row, far_slack
+from ._perspective import _ZEROS, depth_row, far_slack
 from .conventions import ClipSpace
 
 __all__ = ["flat", "matrix_terms_into", "plane_terms", "projection_into", "view_projection_into"]
@@ -211,7 +211,28 @@ def view_projection_into(
     return out
 
 
-_ABS_SUMS = np.asarray(_SUMS)  # perspective_terms' (16, 2): [sum of |entries|, sum of |entries that must vanish|]
+_STRUCTURAL = [k for k in range(16) if (k // 4, k % 4) in _ZEROS]  # row-major indices of _ZEROS
+_MAGNITUDE_BITS: dict[int, np.unsignedinteger[Any]] = {  # every bit of a float but its sign, by item size
+    2: np.uint16(0x7FFF),
+    4: np.uint32(0x7FFF_FFFF),
+    8: np.uint64(0x7FFF_FFFF_FFFF_FFFF),
+}
+
+
+def _structural_zero(flat: np.ndarray) -> bool:
+    """Every entry of ``flat`` ``(m, 16)`` (row-major 4x4 matrices) that must vanish in a
+    perspective matrix (:data:`camcal._perspective._ZEROS`) is exactly ±0 (NaN is not), in one
+    contiguous reduction: the bitwise OR of every matrix's entries, read as unsigned integers
+    sixteen matrices to a row (an entry's position in a row of 256 is k mod 16), has no
+    magnitude bit where an entry must vanish. False for other layouts and dtype sizes."""
+    mask = _MAGNITUDE_BITS.get(flat.itemsize)
+    if mask is None or not flat.flags.c_contiguous:
+        return False
+    bits = flat.view(mask.dtype)
+    whole = bits.shape[0] // 16 * 16
+    ors = np.bitwise_or.reduce(bits[:whole].reshape(-1, 256), axis=0).reshape(16, 16)
+    ors = np.bitwise_or.reduce(np.concatenate([ors, bits[whole:]]), axis=0)
+    return not (ors[_STRUCTURAL] & mask).any()
 
 
 def matrix_terms_into(
@@ -227,24 +248,21 @@ def matrix_terms_into(
     ``(m, 4, 4)`` written into the seven ``(m,)`` arrays ``out`` (the skew, ``out[4]``,
     zero-filled by the caller: it is written only where a matrix has a skew term):
     :func:`camcal._perspective.perspective_terms`, then
-    :func:`camcal.projection.camera_from_terms`, the same operations. Its checks run as block
-    reductions on the same values (the bounds of ``perspective_terms``' matrix product, the
-    signs as minima); when one fails, ``checked()`` runs ``perspective_terms`` on the block as
-    the caller holds it (so the error names the matrix by its index there) and gives its
-    terms. Called under ``np.errstate(all="ignore")``, once for all blocks (the bounds of a
-    matrix with huge or NaN entries overflow quietly; such a matrix is refused by name)."""
+    :func:`camcal.projection.camera_from_terms`, the same operations. Its checks are block
+    reductions that imply the element-wise rules: the entries that must vanish are exactly ±0
+    (:func:`_structural_zero`); the seven quotients by P[3, 2] have a finite sum, so every
+    entry is finite and P[3, 2] is non-zero (an infinite P[3, 2] makes m00 zero or NaN); the
+    signs and planes as minima. When one fails, ``checked()`` runs ``perspective_terms`` on
+    the block as the caller holds it: it names the matrix by its index there, or accepts what
+    the reductions could not (an entry within its tolerance of zero, a sum that overflows),
+    and gives its terms. Called under ``np.errstate(all="ignore")``, once for all blocks."""
     m = P.shape[0]
     dtype = P.dtype
     hand, y = space.forward_sign, space.y_sign
     z_near, z_far = space.ndc_depth_near_far
     flat = P.reshape(m, 16)
-    sums = np.abs(flat) @ _ABS_SUMS.astype(dtype, copy=False)
-    total, structural = sums[:, 0], sums[:, 1]
-    plain = bool(total.max() < math.inf) and (
-        structural.max() == 0 or bool(np.all(structural <= 64 * float(np.finfo(dtype).eps) * total))
-    )
+    plain = _structural_zero(flat)
     scale = flat[:, 14] * hand
-    plain = plain and bool(scale.all())
     if plain:
         q = np.empty((7, m), dtype=dtype)
         for rows, columns in ((slice(0, 3), slice(0, 3)), (slice(3, 5), slice(5, 7)), (slice(5, 7), slice(10, 12))):
@@ -257,7 +275,7 @@ def matrix_terms_into(
         if -hand * y < 0:
             m12 = np.negative(m12)
         a = q22 if hand > 0 else np.negative(q22)
-        plain = bool(m00.min() > 0 and m11.min() > 0 and b.all())
+        plain = bool(np.isfinite(q.sum()) and m00.min() > 0 and m11.min() > 0 and b.all())
     if plain:
         inverse_near = (z_near - a) / b
         inverse_far = (z_far - a) / b

@@ -159,6 +159,24 @@ def _distance_in_place(w: Any, g: Any, r: Any, n: Any, reversed_z: bool, out: np
     return out
 
 
+def _of_window(
+    public: Callable[..., Array],
+    distance: Any,
+    near: Any,
+    far: Any,
+    api: str | ClipSpace,
+    in_range: bool,
+    finish: Callable[[Any, Array, ClipSpace], Array],
+) -> Array:
+    """``finish(xp, w, space)`` of the window value w of eye ``distance`` (:func:`_window`,
+    the inputs checked by :func:`_planes`), or for dask inputs ``public``'s lazy array."""
+    space = clip_space(api)
+    if any(map(is_dask, (distance, near, far))):
+        return _lazy(public, [distance, near, far], api=space)
+    xp, d, n, f = _planes(distance, near, far, "distance", in_range=in_range)
+    return as_python(finish(xp, _window(xp, d, n, f, space), space))
+
+
 def ndc_depth_from_distance(distance: Any, near: Any, far: Any, *, api: str | ClipSpace = "opengl") -> Array:
     """NDC z of points at eye ``distance`` (any shape, broadcast with near, far).
 
@@ -170,11 +188,9 @@ def ndc_depth_from_distance(distance: Any, near: Any, far: Any, *, api: str | Cl
     >>> ndc_depth_from_distance([1.0, 2.0, 4.0], near=1.0, far=4.0)
     array([-1.        ,  0.33333333,  1.        ])
     """
-    space = clip_space(api)
-    if any(map(is_dask, (distance, near, far))):
-        return _lazy(ndc_depth_from_distance, [distance, near, far], api=space)
-    xp, d, n, f = _planes(distance, near, far, "distance", in_range=False)
-    return as_python(space.ndc_depth_from_window(_window(xp, d, n, f, space)))
+    return _of_window(
+        ndc_depth_from_distance, distance, near, far, api, False, lambda xp, w, space: space.ndc_depth_from_window(w)
+    )
 
 
 def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, *, api: str | ClipSpace = "opengl") -> Array:
@@ -211,11 +227,7 @@ def depth_buffer_from_distance(distance: Any, near: Any, far: Any, *, api: str |
     >>> depth_buffer_from_distance(1.0, near=1.0, far=10.0, api="vulkan")
     0.0
     """
-    space = clip_space(api)
-    if any(map(is_dask, (distance, near, far))):
-        return _lazy(depth_buffer_from_distance, [distance, near, far], api=space)
-    xp, d, n, f = _planes(distance, near, far, "distance", in_range=True)
-    return as_python(xp.clip(_window(xp, d, n, f, space), 0.0, 1.0))
+    return _of_window(depth_buffer_from_distance, distance, near, far, api, True, lambda xp, w, _: xp.clip(w, 0.0, 1.0))
 
 
 _UNORM_DTYPES = {"uint8": 8, "uint16": 16, "uint32": None, "uint64": None}

@@ -86,6 +86,49 @@ def test_inverse_kernel_equals_the_array_api_path(api: object, skewed: bool) -> 
     identical(far_got, far_t.numpy())
 
 
+HOSTILE = [math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, -5e-324, 1e-300, 1e300, -1e300, 1.7e308, 1e-17, 3.0]
+
+
+def inverse_outcome(P: object, api: object) -> object:
+    """intrinsics_from_projection's values, or its error message."""
+    try:
+        K, near, far = camcal.intrinsics_from_projection(P, 640, 480, api=api)
+    except CamcalError as error:
+        return str(error)
+    return [np.asarray(v.numpy() if hasattr(v, "numpy") else v) for v in (K.fx, K.fy, K.cx, K.cy, K.skew, near, far)]
+
+
+@settings(max_examples=12, deadline=None, derandomize=True, database=None)
+@given(
+    api=st.sampled_from(SPACES),
+    index=st.integers(0, 399),
+    other=st.tuples(st.integers(0, 399), st.integers(0, 15), st.sampled_from(HOSTILE)),
+    scale=st.sampled_from([1.0, -1.0, 0.5, 1e-200, 1e200]),
+)
+def test_inverse_block_checks_accept_exactly_the_elementwise_rules(api: object, index: int, other: tuple,
+                                                                  scale: float) -> None:
+    """The P → K kernel's reductions (structural entries exactly zero, finite quotients, signs,
+    planes) give the element-wise path's answer when any entry of a matrix is hostile (every
+    entry × every value in HOSTILE, with a second hostile entry drawn): the same values bit
+    for bit, or the same error naming the same matrix and entry."""
+    values = fields(400, 8)
+    base = camcal.projection_from_intrinsics(camcal.Intrinsics(**{**values, "width": 640, "height": 480}), 0.1,
+                                             100.0, api=api) * scale
+    for k in range(16):
+        for value in HOSTILE:
+            P = base.copy()
+            P[index].reshape(16)[k] = value
+            if other[0] != index:
+                P[other[0]].reshape(16)[other[1]] = other[2]
+            got, want = inverse_outcome(P, api), inverse_outcome(torch.as_tensor(P), api)
+            if isinstance(want, str):
+                assert got == want, (k, value)
+            else:
+                assert not isinstance(got, str), (k, value, got)
+                for g, w in zip(got, want, strict=True):
+                    identical(g, w)
+
+
 def rotations(n: int, seed: int) -> np.ndarray:
     return camcal.rotation_from_rvec(np.random.default_rng(seed).normal(size=(n, 3)) * 3)
 
