@@ -223,16 +223,19 @@ def _structural_zero(flat: np.ndarray) -> bool:
     """Every entry of ``flat`` ``(m, 16)`` (row-major 4x4 matrices) that must vanish in a
     perspective matrix (:data:`camcal._perspective._ZEROS`) is exactly ±0 (NaN is not), in one
     contiguous reduction: the bitwise OR of every matrix's entries, read as unsigned integers
-    sixteen matrices to a row (an entry's position in a row of 256 is k mod 16), has no
+    :data:`_OR_ROW` matrices to a row (an entry's position in a row is k mod 16), has no
     magnitude bit where an entry must vanish. False for other layouts and dtype sizes."""
     mask = _MAGNITUDE_BITS.get(flat.itemsize)
     if mask is None or not flat.flags.c_contiguous:
         return False
     bits = flat.view(mask.dtype)
-    whole = bits.shape[0] // 16 * 16
-    ors = np.bitwise_or.reduce(bits[:whole].reshape(-1, 256), axis=0).reshape(16, 16)
+    whole = bits.shape[0] // _OR_ROW * _OR_ROW
+    ors = np.bitwise_or.reduce(bits[:whole].reshape(-1, 16 * _OR_ROW), axis=0).reshape(_OR_ROW, 16)
     ors = np.bitwise_or.reduce(np.concatenate([ors, bits[whole:]]), axis=0)
     return not (ors[_STRUCTURAL] & mask).any()
+
+
+_OR_ROW = 512  # matrices per row of _structural_zero's reduction: long rows, few inner loops
 
 
 def matrix_terms_into(
