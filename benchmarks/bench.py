@@ -196,20 +196,24 @@ def bench_cli(repeat: int) -> None:
                "239.5", "--width", "640", "--height", "480", "--near", "0.1", "--far", "100", "--json"]
     baseline = [sys.executable, "-c", "import numpy"]
 
-    def wall(argv: list[str]) -> float:
-        runs = []
-        for _ in range(max(repeat, 5)):
-            start = time.perf_counter()
-            subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
-            runs.append(time.perf_counter() - start)
-        return statistics.median(runs)
+    def run(argv: list[str]) -> float:
+        start = time.perf_counter()
+        subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - start
 
-    wall(command)
-    numpy_wall = wall(baseline)
-    line("camcal to-gl ... --json (median)", wall(command), 'python -c "import numpy"', numpy_wall, "goal <= 1.5")
-    to_gl = wall(command)
-    line("camcal --help (median)", wall([sys.executable, "-m", "cli", "--help"]), "camcal to-gl ... --json", to_gl,
-         "goal <= 1")
+    def walls(argv: list[str], reference: list[str]) -> tuple[float, float]:
+        """Medians of runs of ``argv`` and of ``reference`` taken in turn (load hits both alike)."""
+        own, ref = [], []
+        for _ in range(max(repeat, 9)):
+            ref.append(run(reference))
+            own.append(run(argv))
+        return statistics.median(own), statistics.median(ref)
+
+    run(command)  # writes the checkout's bytecode
+    to_gl, numpy_wall = walls(command, baseline)
+    line("camcal to-gl ... --json (median)", to_gl, 'python -c "import numpy"', numpy_wall, "goal <= 1.5")
+    help_wall, to_gl = walls([sys.executable, "-m", "cli", "--help"], command)
+    line("camcal --help (median)", help_wall, "camcal to-gl ... --json", to_gl, "goal <= 1")
 
 
 def bench_torch(n: int, repeat: int) -> None:

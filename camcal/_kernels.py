@@ -189,21 +189,22 @@ def view_projection_into(
     a, b = depth
     y = space.y_sign
     # coefficients of r1 and r2 in M0 and M1: [[-m01, -m02], [-y m11, -y m12]] (a shared
-    # camera's stay scalars)
-    c00, c01 = np.negative((0.0 - 2 * s) / w), np.negative((w - 2 * px) / w)
-    if y > 0:
-        c10, c11 = np.negative(2 * fy / h), np.negative((2 * py - h) / h)
-    else:
-        c10, c11 = np.divide(2 * fy, h), np.divide(2 * py - h, h)
+    # camera's stay scalars); a negated coefficient of a later term becomes a subtraction of
+    # its term, bit for bit the same (x + (-q) r is x - q r)
     term = np.empty((4, m), dtype=dtype)  # one c_ij r_(j+1) at a time, in cache
     np.multiply(rows[0], 2 * fx / w, out=result[0])  # M0 over r0 (in result[1])
-    np.multiply(rows[1], c00, out=term)
-    result[0] += term
-    np.multiply(rows[2], c01, out=term)
-    result[0] += term
-    np.multiply(rows[1], c10, out=result[1])  # M1 over r0 (no longer needed)
-    np.multiply(rows[2], c11, out=term)
-    result[1] += term
+    np.multiply(rows[1], (0.0 - 2 * s) / w, out=term)
+    result[0] -= term
+    np.multiply(rows[2], (w - 2 * px) / w, out=term)
+    result[0] -= term
+    if y > 0:  # M1 over r0 (no longer needed)
+        np.multiply(rows[1], np.negative(2 * fy / h), out=result[1])
+        np.multiply(rows[2], (2 * py - h) / h, out=term)
+        result[1] -= term
+    else:
+        np.multiply(rows[1], 2 * fy / h, out=result[1])
+        np.multiply(rows[2], (2 * py - h) / h, out=term)
+        result[1] += term
     np.multiply(rows[2], a, out=result[2])  # M2 over r1, from r2
     result[2, 3] += b
     # M3 = r2, already in result[3]
