@@ -179,6 +179,11 @@ def bench_posed(n: int, repeat: int) -> None:
                               lambda: np.full((n, 4, 4), 0.0), repeat)
     line(f"MVP (P · V), {n:,} posed cameras", mvp, "zero-fill (N, 4, 4) output", floor,
          "goal <= 4; includes validating every R")
+    one = camcal.Intrinsics(1500.0, 1500.0, 959.5, 539.5, 1920, 1080)  # a video, a one-camera model
+    mvp, floor = side_by_side(lambda: camcal.view_projection_from_camera(one, R, t, 0.1, 100.0, api="vulkan"),
+                              lambda: np.full((n, 4, 4), 0.0), repeat)
+    line(f"MVP (P · V), {n:,} poses, one K", mvp, "zero-fill (N, 4, 4) output", floor,
+         "goal <= 4; includes validating every R")
 
 
 def bench_depth(repeat: int) -> None:
