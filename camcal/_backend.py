@@ -246,8 +246,13 @@ def in_blocks(
     single = False
     if output_tail is not None:
         dtype = np.result_type(*arrays)
-        # one allocation for all outputs (rows of one array): one stretch of fresh pages to fault in
-        single, results = outputs == 1, list(np.zeros((outputs, count, *output_tail), dtype=dtype))
+        single = outputs == 1
+        # several outputs are rows of one allocation: one stretch of fresh pages to fault in
+        results = (
+            [np.zeros((count, *output_tail), dtype=dtype)]
+            if single
+            else list(np.zeros((outputs, count, *output_tail), dtype=dtype))
+        )
     for start in range(0, count, rows):
         part = [a[start : start + rows] if a.ndim > t else a for a, t in zip(flat, tails, strict=True)]
         with block_offset(start, batch, min(rows, count - start)):

@@ -309,8 +309,7 @@ def _intrinsics_numpy(P: Any, w: Any, h: Any, offset: float, space: ClipSpace) -
     written into the outputs (:func:`camcal._kernels.matrix_terms_into`)."""
 
     def block(P: np.ndarray, w: np.ndarray, h: np.ndarray, out: tuple[np.ndarray, ...] | None = None) -> Any:
-        # in_blocks' blocks: (m, 4, 4) matrices, (m,) or 0-d sizes, (m,) zero-filled outputs
-        batch = P.shape[:-2] if out is not None else np.broadcast_shapes(P.shape[:-2], w.shape, h.shape)
+        batch = np.broadcast_shapes(P.shape[:-2], w.shape, h.shape)
         # zero-filled (as in_blocks' outputs are): the kernel writes the skew only where there is one
         target = out if out is not None else tuple(np.zeros(math.prod(batch), dtype=P.dtype) for _ in range(7))
 
@@ -318,7 +317,7 @@ def _intrinsics_numpy(P: Any, w: Any, h: Any, offset: float, space: ClipSpace) -
             terms = perspective_terms(P, space)[1]
             return PerspectiveTerms(*(np.broadcast_to(v, batch) for v in terms))
 
-        if out is not None:
+        if out is not None and P.ndim == 3:  # a block of in_blocks' matrices (sizes (m,) or 0-d)
             matrix_terms_into(out, P, w, h, offset, space, checked)
             return out
         if math.prod(batch):

@@ -86,6 +86,23 @@ def test_inverse_kernel_equals_the_array_api_path(api: object, skewed: bool) -> 
     identical(far_got, far_t.numpy())
 
 
+@pytest.mark.parametrize("api", SPACES)
+def test_inverse_kernel_with_one_matrix_and_per_camera_sizes(api: object) -> None:
+    """One matrix against 30,000 image sizes (past in_blocks' blocking): the matrix is
+    broadcast block by block, bit for bit the torch path's result."""
+    P = camcal.projection_from_intrinsics(camcal.Intrinsics(500.0, 510.0, 300.25, 250.5, 640, 480), 0.2, 80.0, api=api)
+    rng = np.random.default_rng(9)
+    width, height = rng.integers(1, 5000, 30_000), rng.integers(1, 5000, 30_000)
+    K, near, far = camcal.intrinsics_from_projection(P, width, height, api=api)
+    K_t, near_t, far_t = camcal.intrinsics_from_projection(torch.as_tensor(P), torch.as_tensor(width * 1.0),
+                                                           torch.as_tensor(height * 1.0), api=api)
+    assert K.fx.shape == (30_000,)
+    for name in ("fx", "fy", "cx", "cy", "skew"):
+        identical(getattr(K, name), np.broadcast_to(getattr(K_t, name).numpy(), (30_000,)))
+    identical(np.broadcast_to(near, (30_000,)), np.broadcast_to(near_t.numpy(), (30_000,)))
+    identical(np.broadcast_to(far, (30_000,)), np.broadcast_to(far_t.numpy(), (30_000,)))
+
+
 HOSTILE = [math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, -5e-324, 1e-300, 1e300, -1e300, 1.7e308, 1e-17, 3.0]
 
 
