@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ._lazy import lazy_names, locations_in
+from . import _lazy
 
 __all__ = [
     "API_PRESETS",
@@ -148,6 +148,4 @@ if TYPE_CHECKING:
     from .viewport import image_from_framebuffer, ndc_from_pixel, pixel_from_ndc
 
 
-_LOCATIONS = locations_in(__file__)
-__getattr__, __dir__ = lazy_names(__name__, _LOCATIONS, globals(), __all__)
-del lazy_names, locations_in
+_LOCATIONS, __getattr__, __dir__ = _lazy.lazy_package(__name__, __file__, globals(), __all__)

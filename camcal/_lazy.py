@@ -15,7 +15,7 @@ import re
 from collections.abc import Callable, Sequence
 from typing import Any
 
-__all__ = ["lazy_names", "locations_in", "read_locations"]
+__all__ = ["lazy_names", "lazy_package", "locations_in", "read_locations"]
 
 _IMPORT = re.compile(r"from \.([\w.]+) import (?:\(([^)]*)\)|([^(\n]*)$)", flags=re.MULTILINE)
 
@@ -69,3 +69,16 @@ def lazy_names(
         return sorted(set(namespace) | set(public))
 
     return __getattr__, __dir__
+
+
+def lazy_package(
+    package: str, file: str, namespace: dict[str, Any], public: Sequence[str]
+) -> tuple[dict[str, str], Callable[[str], object], Callable[[], list[str]]]:
+    """``(locations, __getattr__, __dir__)`` of a package from its ``__name__``, ``__file__``,
+    ``globals()`` and ``__all__``: :func:`locations_in` the file, then :func:`lazy_names`.
+    The one line a package's ``__init__`` ends with::
+
+        _LOCATIONS, __getattr__, __dir__ = _lazy.lazy_package(__name__, __file__, globals(), __all__)
+    """
+    locations = locations_in(file)
+    return (locations, *lazy_names(package, locations, namespace, public))

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from .._lazy import lazy_names, locations_in
+from .. import _lazy
 
 __all__ = [
     "DISTORTION_MODELS",
@@ -71,6 +71,4 @@ if TYPE_CHECKING:
     from .blender import BlenderCamera, blender_from_intrinsics, intrinsics_from_blender
 
 
-_LOCATIONS = locations_in(__file__)
-__getattr__, __dir__ = lazy_names(__name__, _LOCATIONS, globals(), __all__)
-del lazy_names, locations_in
+_LOCATIONS, __getattr__, __dir__ = _lazy.lazy_package(__name__, __file__, globals(), __all__)
