@@ -12,9 +12,10 @@ order, so its results are bit for bit theirs and the scalar path's
 - a factor that is exactly ±1 (a handedness or y sign) becomes an exact negation or nothing,
   and ``x + 0.0`` (which turns -0.0 into 0.0) is fused into the write;
 - work that depends only on a plane or a sign shared by the whole batch is done once;
-- validation is a few whole-block reductions (a minimum, a maximum, a finite sum) that accept
-  exactly the inputs the element-wise rules accept; when one fails, the element-wise check of
-  :mod:`camcal._checks` runs on the block and names the first failing element.
+- validation is a few whole-block reductions (a minimum, a maximum, a finite sum, a bitwise
+  OR for entries that must be exactly zero) that accept no input the element-wise rules
+  refuse; when one fails, the element-wise check of :mod:`camcal._checks` runs on the block,
+  names the first failing element or accepts what the reduction could not decide.
 """
 
 from __future__ import annotations
