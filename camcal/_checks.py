@@ -82,7 +82,7 @@ def excerpt(value: object, limit: int = 60) -> str:
     return f"{text[:half]}…{text[-half:]}{length}"
 
 
-class block_offset:  # a context manager named as the function it replaces
+class block_offset:  # lower case: a context manager used as a function, ``with block_offset(...)``
     """Within this context, an index found by :func:`first_index` in an array whose leading
     axis has ``length`` (the block's rows, ``start`` … ``start + length - 1`` of the flattened
     ``batch``) is reported as the index in the whole ``batch``."""
