@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
 
 import pytest
+from renderers import require_backend
 
 import camcal
-import camcal.render as render
 from camcal import Intrinsics
 from camcal.formats import Camera, Distortion
-from camcal.render import RendererUnavailable
 from cli.main import main
 
 USB = Camera(Intrinsics(219.39, 217.7, 152.55, 121.6, 320, 240),
@@ -20,12 +18,7 @@ USB = Camera(Intrinsics(219.39, 217.7, 152.55, 121.6, 320, 240),
 
 @pytest.fixture
 def opengl():
-    try:
-        render.probe_backend("opengl")
-    except RendererUnavailable as error:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI is set and {error}")
-        pytest.skip(str(error))
+    require_backend("opengl")
 
 
 def test_distorted_camera_is_checked_through_the_lens_and_plotted(tmp_path, capsys, opengl):

@@ -20,11 +20,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from renderers import require_backend
 
 import camcal
 import camcal.render as render
 from camcal import CamcalError
-from camcal.render import RendererUnavailable, backends_for, check_renderer, matrix_error_field
+from camcal.render import backends_for, check_renderer, matrix_error_field
 from cli.main import main
 
 pytest.importorskip("cv2")
@@ -41,16 +42,6 @@ CAMERAS = {
 PRESET_BACKENDS = [(api, backend) for api in camcal.API_PRESETS for backend in backends_for(api)]
 CAMERA_ARGS = ["--fx", "150", "--fy", "171", "--cx", "61.3", "--cy", "75.8", "--width", "160", "--height", "120",
                "--near", "0.1", "--far", "100"]
-
-
-def require(backend: str) -> None:
-    """Skip (fail when CI is set) unless ``backend`` starts here."""
-    try:
-        render.probe_backend(backend)
-    except RendererUnavailable as error:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI is set and {error}")
-        pytest.skip(str(error))
 
 
 def flipped(space: camcal.ClipSpace) -> camcal.ClipSpace:
@@ -70,7 +61,7 @@ def other_depth_range(space: camcal.ClipSpace) -> camcal.ClipSpace:
 @pytest.mark.parametrize("name", CAMERAS)
 @pytest.mark.parametrize(("api", "backend"), PRESET_BACKENDS, ids=[f"{a}-on-{b}" for a, b in PRESET_BACKENDS])
 def test_camcal_matrix_passes_and_wrong_matrices_fail(api, backend, name, far, reversed_z):
-    require(backend)
+    require_backend(backend)
     K = CAMERAS[name]
     space = camcal.clip_space(api, reversed_z=reversed_z)
     check = check_renderer(K, NEAR, far, api=space, api_name=api, backend=backend)
@@ -109,7 +100,7 @@ def test_camcal_matrix_passes_and_wrong_matrices_fail(api, backend, name, far, r
 
 @pytest.mark.parametrize("backend", render.BACKENDS)
 def test_corner_convention_and_every_depth_format(backend):
-    require(backend)
+    require_backend(backend)
     K = CAMERAS["off-centre-non-square-160x120"]
     corner = check_renderer(K, NEAR, 50.0, api=backend, backend=backend, pixel_convention="corner")
     assert corner.ok, corner.failures
@@ -132,7 +123,7 @@ def test_corner_convention_and_every_depth_format(backend):
 def test_a_unorm16_buffer_is_too_coarse_for_the_float32_allowance(backend):
     """The quantization step in the allowance is needed: a unorm16 buffer rounds to within
     half a step, several times what the float32 allowance alone would accept."""
-    require(backend)
+    require_backend(backend)
     K = CAMERAS["off-centre-non-square-160x120"]
     check = check_renderer(K, NEAR, 50.0, api=backend, backend=backend, depth_format="unorm16")
     assert check.ok, check.failures
@@ -141,7 +132,7 @@ def test_a_unorm16_buffer_is_too_coarse_for_the_float32_allowance(backend):
 
 
 def test_opengl_runs_any_clip_space_through_clip_control():
-    require("opengl")
+    require_backend("opengl")
     K = CAMERAS["skew-160x120"]
     for space in (camcal.clip_space("opengl", ndc_y="down"), camcal.clip_space("opengl", reversed_z=True),
                   camcal.clip_space("vulkan", handedness="left", reversed_z=True)):
@@ -152,7 +143,7 @@ def test_opengl_runs_any_clip_space_through_clip_control():
 
 
 def test_full_hd_with_skew_within_1e_3_px():
-    require("opengl")
+    require_backend("opengl")
     K = camcal.Intrinsics(1400.0, 1380.0, 955.3, 541.9, 1920, 1080, skew=0.7)
     check = check_renderer(K, NEAR, 1000.0, api="opengl", backend="opengl")
     assert check.ok, check.failures
@@ -231,7 +222,7 @@ def run_cli(*args: str, env: dict[str, str] | None = None) -> subprocess.Complet
 
 
 def test_cli_renderer_json_through_a_real_subprocess():
-    require("opengl")
+    require_backend("opengl")
     done = run_cli(*CAMERA_ARGS, "--renderer", "opengl", "--json")
     assert done.returncode == 0, done.stderr
     doc = json.loads(done.stdout)
@@ -252,7 +243,7 @@ def test_cli_renderer_json_through_a_real_subprocess():
 
 def test_cli_renderer_all_says_which_are_verified_by_convention(capsys):
     for backend in backends_for("direct3d"):
-        require(backend)
+        require_backend(backend)
     assert main(["verify", *CAMERA_ARGS, "--api", "direct3d", "--renderer", "all", "--reversed-z"]) == 0
     out = capsys.readouterr().out
     assert out.count("verified by convention") == 2
@@ -264,7 +255,7 @@ def test_cli_renderer_all_says_which_are_verified_by_convention(capsys):
 
 
 def test_cli_plot_writes_a_png_in_process_and_through_a_subprocess(tmp_path, capsys):
-    require("vulkan")
+    require_backend("vulkan")
     path = tmp_path / "render.png"
     assert main(["verify", *CAMERA_ARGS, "--api", "vulkan", "--renderer", "vulkan", "--plot", str(path)]) == 0
     assert f"plot: {path}" in capsys.readouterr().out
@@ -286,7 +277,7 @@ def test_cli_impossible_combination_exits_2_with_one_line(capsys):
 
 
 def test_cli_failed_check_exits_1(monkeypatch, capsys):
-    require("opengl")
+    require_backend("opengl")
     import cli.verify_cmd as verify_cmd
 
     def half_pixel_off(K, near, far, **kwargs):
@@ -327,7 +318,7 @@ def test_import_camcal_render_and_the_verify_command_load_numpy_only():
 def test_a_finer_mesh_of_the_reference_scene_draws_the_same_plane():
     """The scene is reusable: subdivided (as a caller that moves vertices needs it), it still
     passes, and every pixel carries the plane's camera-frame point."""
-    require("opengl")
+    require_backend("opengl")
     K = CAMERAS["skew-160x120"]
     space = camcal.clip_space("opengl")
     scene = render.reference_scene(K, NEAR, 100.0, api=space, subdivisions=8)
@@ -344,7 +335,7 @@ def test_a_finer_mesh_of_the_reference_scene_draws_the_same_plane():
 
 @pytest.mark.parametrize("origin", ["bottom_left", "top_left"])
 def test_opengl_reproduces_either_framebuffer_origin(origin):
-    require("opengl")
+    require_backend("opengl")
     for api in camcal.API_PRESETS:
         space = camcal.clip_space(api, framebuffer_origin=origin)
         check = check_renderer(CAMERAS["wide-320x64"], NEAR, 100.0, api=space, api_name=api, backend="opengl")
@@ -352,7 +343,7 @@ def test_opengl_reproduces_either_framebuffer_origin(origin):
 
 
 def test_cli_renderer_all_leaves_out_a_backend_that_cannot_attach_the_depth_format(capsys):
-    require("opengl")
+    require_backend("opengl")
     assert main(["verify", *CAMERA_ARGS, "--api", "webgpu", "--renderer", "all", "--depth-format", "unorm24",
                  "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
@@ -378,7 +369,7 @@ class Terminal(io.StringIO):
 
 def test_cli_renderer_all_shows_progress_on_a_terminal_only(monkeypatch, capsys):
     for backend in backends_for("vulkan"):
-        require(backend)
+        require_backend(backend)
     args = ["verify", *CAMERA_ARGS, "--api", "vulkan", "--renderer", "all"]
     assert main(args) == 0
     assert capsys.readouterr().err == ""
@@ -396,7 +387,7 @@ def test_cli_renderer_all_shows_progress_on_a_terminal_only(monkeypatch, capsys)
 def test_wgpu_runs_without_xdg_runtime_dir_and_prints_nothing(tmp_path):
     """camcal gives its own process a private XDG_RUNTIME_DIR (mode 0700, under the temp
     dir) before wgpu looks for a Wayland display, which otherwise prints an error line."""
-    require("webgpu")
+    require_backend("webgpu")
     code = ("import os, stat, tempfile, camcal, camcal.render as r\n"
             "K = camcal.Intrinsics(50.0, 50.0, 15.5, 11.5, 32, 24)\n"
             "assert r.check_renderer(K, 0.1, 10.0, api='webgpu', backend='webgpu').ok\n"

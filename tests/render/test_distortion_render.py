@@ -8,16 +8,13 @@ test skips with the reason, or fails when CI is set.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
+from renderers import require_backend
 
-import camcal.render as render
 from camcal import Intrinsics
 from camcal.formats import Camera, Distortion
 from camcal.lens_check import CUBEMAP_BOUND_PX, PINHOLE_BOUND_PX, check_distorted_render, lens_pixels
-from camcal.render import RendererUnavailable
 
 pytest.importorskip("cv2")
 
@@ -39,19 +36,6 @@ WIDE_FISHEYE = Camera(Intrinsics(123.875, 123.875, 203.5, 203.5, 408, 408),
                       Distortion("equidistant", (0.024943, 0.004998, -0.017542, 0.004552)))
 
 
-@pytest.fixture(scope="module", params=render.BACKENDS)
-def backend(request: pytest.FixtureRequest) -> str:
-    """Each backend that starts here; one that cannot skips, or fails when CI is set."""
-    name: str = request.param
-    try:
-        render.probe_backend(name)
-    except RendererUnavailable as error:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI is set and {error}")
-        pytest.skip(str(error))
-    return name
-
-
 @pytest.mark.parametrize("name", sorted(REAL))
 def test_real_cameras_within_0_02_px_and_the_plain_pinhole_is_caught(backend: str, name: str) -> None:
     check = check_distorted_render(REAL[name], 0.5, 50.0, backend=backend, control=True)
@@ -65,12 +49,7 @@ def test_real_cameras_within_0_02_px_and_the_plain_pinhole_is_caught(backend: st
 
 
 def test_full_hd_camera_on_opengl() -> None:
-    try:
-        render.probe_backend("opengl")
-    except RendererUnavailable as error:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI is set and {error}")
-        pytest.skip(str(error))
+    require_backend("opengl")
     check = check_distorted_render(NGP_FOX_1920x1080, 0.5, 50.0, backend="opengl", api="direct3d")
     assert check.ok, check.failures
     assert check.max_residual <= PINHOLE_BOUND_PX

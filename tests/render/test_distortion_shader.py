@@ -10,14 +10,13 @@ import subprocess
 
 import numpy as np
 import pytest
+from renderers import require_backend
 from test_distortion_render import REAL
 
-import camcal.render as render
 from camcal import CamcalError, Intrinsics, distorted_render, distortion_shader, write_st_map
 from camcal.formats import Camera, Distortion
 from camcal.lens_check import PINHOLE_BOUND_PX, check_distorted_render
 from camcal.lens_shader import read_st_map, run_distortion_shader
-from camcal.render import RendererUnavailable
 
 CAMERAS = {
     "plumb_bob": REAL["usb_cam_640x480"],
@@ -37,12 +36,7 @@ def render_of(model: str):
 
 
 def require(backend: str, language: str) -> None:
-    try:
-        render.probe_backend(backend)
-    except RendererUnavailable as error:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI is set and {error}")
-        pytest.skip(str(error))
+    require_backend(backend)
     if language == "hlsl" and shutil.which("glslangValidator") is None:
         if os.environ.get("CI"):
             pytest.fail("CI is set and glslangValidator (glslang-tools) is missing")

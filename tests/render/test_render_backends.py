@@ -174,19 +174,6 @@ def draw(backend: str, camera: Camera, matrix: np.ndarray, convention: str = "ze
                      **plane_scene(camera))
 
 
-@pytest.fixture(scope="module", params=render.BACKENDS)
-def backend(request: pytest.FixtureRequest) -> str:
-    """Each backend that starts here; one that cannot skips, or fails when CI is set."""
-    name: str = request.param
-    try:
-        render.probe_backend(name)
-    except RendererUnavailable as error:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI is set and {error}")
-        pytest.skip(str(error))
-    return name
-
-
 # -- the identity ----------------------------------------------------------------------------
 
 
