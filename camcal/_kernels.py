@@ -267,8 +267,8 @@ def matrix_terms_into(
     z_near, z_far = space.ndc_depth_near_far
     flat = P.reshape(m, 16)
     plain = _structural_zero(flat)
-    scale = flat[:, 14] * hand
     if plain:
+        scale = flat[:, 14] * hand
         q = np.empty((7, m), dtype=dtype)
         for rows, columns in ((slice(0, 3), slice(0, 3)), (slice(3, 5), slice(5, 7)), (slice(5, 7), slice(10, 12))):
             np.divide(flat[:, columns].T, scale, out=q[rows])

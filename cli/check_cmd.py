@@ -30,12 +30,7 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("file", metavar="FILE", help="file with the cameras (images.txt, transforms.json, …)")
     parser.add_argument("--json", action="store_true", help="print one strict JSON document")
-    parser.add_argument(
-        "--points",
-        metavar="POINTS",
-        help="scene points: a COLMAP points3D.txt / .bin (default: the one beside an images.txt)",
-    )
-    parser.add_argument("--no-points", action="store_true", help="ignore points3D; test against the look-at point")
+    options.add_scene_points(parser, "ignore points3D; test against the look-at point")
     parser.add_argument(
         "--fix", action="store_true", help="write the cameras with each finding's fixing reading applied to -o OUT"
     )

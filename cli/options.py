@@ -70,27 +70,20 @@ def add_camera(parser: argparse.ArgumentParser, *, planes: bool = True, from_fil
         source = parser.add_argument_group("camera from a calibration file (instead of --fx … --height)")
         source.add_argument("--input", metavar="FILE", help="calibration file (OpenCV, ROS, COLMAP, NeRF, …)")
         source.add_argument("--name", help="the camera of that name, in a file of several")
-        source.add_argument("--format-in", metavar="FORMAT", type=str.lower, help="format of FILE (default: detected)")
-        source.add_argument(
-            "--image-size",
-            nargs=2,
-            type=whole,
-            metavar=("WIDTH", "HEIGHT"),
-            help="image size for files that do not store it",
-        )
+        add_file_source(source, None)
     if planes:
         add_planes(group, required=not from_file)  # a file may give them (LLFF's bounds)
 
 
-def add_file_source(parser: argparse.ArgumentParser, formats: Sequence[str], *, what: str = "FILE") -> None:
-    """``--format-in`` (one of ``formats``) and ``--image-size`` for a command that reads
-    calibration file ``what``."""
+def add_file_source(parser: argparse._ActionsContainer, formats: Sequence[str] | None, *, what: str = "FILE") -> None:
+    """``--format-in`` (one of ``formats``; with None, any name, checked when the file is read)
+    and ``--image-size`` for a command that reads calibration file ``what``."""
     parser.add_argument(
         "--format-in",
         metavar="FORMAT",
         type=str.lower,
         choices=formats,
-        help=f"format of {what} (default: detected): {', '.join(formats)}",
+        help=f"format of {what} (default: detected)" + (f": {', '.join(formats)}" if formats else ""),
     )
     parser.add_argument(
         "--image-size",
@@ -99,6 +92,16 @@ def add_file_source(parser: argparse.ArgumentParser, formats: Sequence[str], *, 
         metavar=("WIDTH", "HEIGHT"),
         help="image size for files that do not store it (KITTI odometry, NeRF synthetic)",
     )
+
+
+def add_scene_points(parser: argparse.ArgumentParser, no_points: str) -> None:
+    """``--points POINTS`` (a COLMAP points3D file) and ``--no-points`` (help ``no_points``)."""
+    parser.add_argument(
+        "--points",
+        metavar="POINTS",
+        help="scene points: a COLMAP points3D.txt / .bin (default: the one beside an images.txt)",
+    )
+    parser.add_argument("--no-points", action="store_true", help=no_points)
 
 
 def add_planes(group: argparse._ActionsContainer, *, required: bool = True) -> None:

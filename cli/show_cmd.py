@@ -29,12 +29,7 @@ def register(subparsers: Any) -> None:
         default="cameras.html",
         help="file to write: .html (plotly, interactive) or .png (matplotlib); default cameras.html",
     )
-    parser.add_argument(
-        "--points",
-        metavar="POINTS",
-        help="scene points: a COLMAP points3D.txt / .bin (default: the one beside an images.txt)",
-    )
-    parser.add_argument("--no-points", action="store_true", help="draw no points")
+    options.add_scene_points(parser, "draw no points")
     parser.add_argument(
         "--max-points",
         type=int,
