@@ -104,6 +104,13 @@ def add_scene_points(parser: argparse.ArgumentParser, no_points: str) -> None:
     parser.add_argument("--no-points", action="store_true", help=no_points)
 
 
+def add_quiet(parser: argparse._ActionsContainer) -> None:
+    """``--quiet``: no status or progress lines (:mod:`cli.progress`)."""
+    parser.add_argument(
+        "--quiet", action="store_true", help="no status or progress lines on stderr (they appear only on a terminal)"
+    )
+
+
 def add_planes(group: argparse._ActionsContainer, *, required: bool = True) -> None:
     """--near N --far F (positive distances; --far inf is an infinite far plane)."""
     group.add_argument("--near", type=real, required=required, help="near plane distance (> 0)")

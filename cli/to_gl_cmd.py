@@ -47,9 +47,7 @@ def register(subparsers: Any) -> None:
         help="with --all: OUT.npz (arrays projection, view, view_projection, names, intrinsics, …) "
         "or OUT.json (one JSON array of the documents); written atomically",
     )
-    batch.add_argument(
-        "--quiet", action="store_true", help="no status or progress lines on stderr (they appear only on a terminal)"
-    )
+    options.add_quiet(batch)
     parser.set_defaults(run=run)
 
 

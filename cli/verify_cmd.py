@@ -117,9 +117,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--json", action="store_true", help="print JSON (keys: ok, max_pixel_error, …, renderers with --renderer)"
     )
-    parser.add_argument(
-        "--quiet", action="store_true", help="no status or progress lines on stderr (they appear only on a terminal)"
-    )
+    options.add_quiet(parser)
     parser.set_defaults(run=run)
 
 
