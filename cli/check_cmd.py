@@ -35,13 +35,7 @@ def register(subparsers: Any) -> None:
         "--fix", action="store_true", help="write the cameras with each finding's fixing reading applied to -o OUT"
     )
     parser.add_argument("-o", "--output", metavar="OUT", help="file --fix writes (format from its name, or --to)")
-    parser.add_argument(
-        "--to",
-        metavar="FORMAT",
-        type=str.lower,
-        choices=WRITABLE_FORMATS,
-        help=f"format --fix writes (default: OUT's name, else FILE's): {', '.join(WRITABLE_FORMATS)}",
-    )
+    options.add_format_out(parser, WRITABLE_FORMATS, "format --fix writes (default: OUT's name, else FILE's)")
     options.add_file_source(parser, FORMATS)
     parser.set_defaults(run=run)
 

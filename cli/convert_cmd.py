@@ -23,14 +23,7 @@ def register(subparsers: Any) -> None:
         "DIR/cameras.txt, .bin for binary), written all or nothing; COLMAP input keeps its ids.",
     )
     parser.add_argument("input", metavar="INPUT", help="calibration file to read")
-    parser.add_argument(
-        "--to",
-        required=True,
-        metavar="FORMAT",
-        type=str.lower,
-        choices=WRITABLE_FORMATS,
-        help=f"format to write: {', '.join(WRITABLE_FORMATS)}",
-    )
+    options.add_format_out(parser, WRITABLE_FORMATS, "format to write", required=True)
     parser.add_argument(
         "-o", "--output", metavar="OUTPUT", help="file to write, or a COLMAP model folder (default: stdout)"
     )

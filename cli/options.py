@@ -94,6 +94,20 @@ def add_file_source(parser: argparse._ActionsContainer, formats: Sequence[str] |
     )
 
 
+def add_format_out(
+    parser: argparse.ArgumentParser, formats: Sequence[str], what: str, *, required: bool = False
+) -> None:
+    """``--to FORMAT`` (one of ``formats``, the writable ones), help ``what`` and the list."""
+    parser.add_argument(
+        "--to",
+        required=required,
+        metavar="FORMAT",
+        type=str.lower,
+        choices=formats,
+        help=f"{what}: {', '.join(formats)}",
+    )
+
+
 def add_scene_points(parser: argparse.ArgumentParser, no_points: str) -> None:
     """``--points POINTS`` (a COLMAP points3D file) and ``--no-points`` (help ``no_points``)."""
     parser.add_argument(

@@ -38,12 +38,8 @@ def register(subparsers: Any) -> None:
         metavar="NEW_CALIBRATION",
         help="calibration file to write (format from --to, else from the name)",
     )
-    parser.add_argument(
-        "--to",
-        metavar="FORMAT",
-        type=str.lower,
-        choices=WRITABLE_FORMATS,
-        help=f"format to write: {', '.join(WRITABLE_FORMATS)} (default: from the name, else the input's format)",
+    options.add_format_out(
+        parser, WRITABLE_FORMATS, "format to write (default: from the name, else the input's format)"
     )
     parser.add_argument("--maps", metavar="maps.npz", help="also write map_x, map_y (float32) for cv2.remap")
     options.add_file_source(parser, FORMATS)
