@@ -1,6 +1,6 @@
 """camcal speed, as ratios measured side by side in one run (never in tests).
 
-    python benchmarks/bench.py [--cameras 1000000] [--loop 20000] [--repeat 5]
+    python benchmarks/bench.py [--cameras 1000000] [--loop 20000] [--repeat 5] [--threads N]
 
 Each line prints camcal's time next to its reference and the ratio:
 - one camera of Python floats (the scalar fast path): K -> P, Intrinsics(...) + K -> P, P -> K,
@@ -13,6 +13,8 @@ Each line prints camcal's time next to its reference and the ratio:
 - the CLI's `camcal to-gl … --json` wall time against `python -c "import numpy"`;
 - MVP construction for N posed cameras and linearizing a 4096 x 4096 float32 depth buffer,
   each against its memory floor;
+- the batch rows run on camcal's threads (camcal.threads: the CPUs available, at most 8), the
+  floors on one; ``--threads 1`` gives the one-core figures.
 - the torch path on the CPU, and on CUDA when a GPU is present.
 """
 
@@ -255,10 +257,13 @@ def main() -> None:
     parser.add_argument("--cameras", type=int, default=1_000_000)
     parser.add_argument("--loop", type=int, default=20_000)
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--threads", type=int, default=None,
+                        help="threads of camcal's batch kernels (camcal.set_num_threads; default: camcal's)")
     args = parser.parse_args()
+    camcal.set_num_threads(args.threads)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"camcal benchmarks: numpy {np.__version__}, {os.cpu_count()} CPUs (load average {load:.2f}), "
-          f"N = {args.cameras:,}")
+          f"N = {args.cameras:,}, batch kernels on {camcal.get_num_threads()} thread(s)")
     bench_scalar(args.repeat)
     bench_conversion(args.cameras, args.loop, args.repeat)
     bench_posed(args.cameras, args.repeat)

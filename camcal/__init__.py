@@ -54,6 +54,7 @@ __all__ = [
     "flatten_matrix",
     "from_kornia",
     "frustum_from_intrinsics",
+    "get_num_threads",
     "image_from_framebuffer",
     "intrinsics_from_camera_projection",
     "intrinsics_from_frustum",
@@ -80,6 +81,7 @@ __all__ = [
     "rvec_from_rotation",
     "save",
     "scale_intrinsics",
+    "set_num_threads",
     "shader_literal",
     "synthetic_points",
     "tile_intrinsics",
@@ -142,6 +144,7 @@ if TYPE_CHECKING:
     from .regions import crop_intrinsics, scale_intrinsics, tile_intrinsics
     from .rotations import quaternion_from_rotation, rotation_from_quaternion, rotation_from_rvec, rvec_from_rotation
     from .show import plot_cameras
+    from .threads import get_num_threads, set_num_threads
     from .undistort import undistort_camera, undistort_maps
     from .verification import Verification, synthetic_points, verify
     from .view_projection import view_projection_from_camera

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 import numpy as np
 
 from ._checks import block_offset, check_number_dtype
+from .threads import block_threads, run_blocks, serial
 
 if TYPE_CHECKING:
     import torch
@@ -98,7 +99,8 @@ def dask_blocks(
         given = list(values)
         for i, block in zip(where, blocks, strict=True):
             given[i] = block
-        return fn(*given)
+        with serial():  # dask runs the chunks in parallel
+            return fn(*given)
 
     out_index = (*batch_index, *(f"o{j}" for j in range(len(output_tail))))
     inputs = [x for a, index in zip(unified, pairs[1::2], strict=True) for x in (a, index)]
@@ -198,6 +200,13 @@ BLOCK_BYTES = 1 << 20
 written in place (about 8000 cameras' 4x4 float64 matrices): a block, its temporaries and
 its slice of the output stay in a core's L2 cache."""
 
+THREADED_BLOCK_SCALE = 4
+"""How many times larger a block is when the blocks run on several threads
+(:mod:`camcal.threads`), and a batch gets one thread per such block at most: a thread holds
+the GIL between numpy's loops, and with blocks of :data:`BLOCK_BYTES` the hand-overs cost more
+than the second core gives (P → K of 1e6 matrices: 1 MiB blocks 77 ms on two threads, 60 ms
+on one; 4 MiB blocks 49 ms on two; batches of 30,000 cameras: slower on two threads)."""
+
 
 def in_blocks(
     fn: Callable[..., Any],
@@ -220,7 +229,10 @@ def in_blocks(
     tensors are never split (one kernel per op suits the GPU). A :class:`CamcalError` raised
     in a block names the element's index in the whole batch
     (:func:`camcal._checks.block_offset`). ``block_bytes`` (default :data:`BLOCK_BYTES`)
-    trades the cache against the per-block cost of a kernel of many operations.
+    trades the cache against the per-block cost of a kernel of many operations. The blocks
+    run on :func:`camcal.threads.run_blocks`' threads (:data:`THREADED_BLOCK_SCALE` times
+    larger when there are several): each block does the same operations on any thread, so
+    the result does not depend on the thread count.
     """
     if any(is_torch(a) for a in arrays):
         return fn(*arrays)
@@ -236,6 +248,9 @@ def in_blocks(
     rows = max(1024, (BLOCK_BYTES if block_bytes is None else block_bytes) // max(row_bytes, 1))
     if count <= 2 * rows:
         return fn(*arrays)
+    threads = min(block_threads(), count // (rows * THREADED_BLOCK_SCALE))  # a large block each, or one thread
+    if threads > 1:
+        rows *= THREADED_BLOCK_SCALE
     flat = []
     for a, t in zip(arrays, tails, strict=True):
         if math.prod(a.shape[: a.ndim - t]) == 1:
@@ -253,20 +268,29 @@ def in_blocks(
             if single
             else list(np.zeros((outputs, count, *output_tail), dtype=dtype))
         )
-    for start in range(0, count, rows):
+
+    def run(start: int) -> Any:
         part = [a[start : start + rows] if a.ndim > t else a for a, t in zip(flat, tails, strict=True)]
         with block_offset(start, batch, min(rows, count - start)):
-            if output_tail is not None:
-                views = tuple(out[start : start + rows] for out in results)
-                fn(*part, out=views[0] if single else views)
-                continue
-            result = fn(*part)
-        single = not isinstance(result, tuple)
-        parts = (result,) if single else result
-        if not results:
-            results = [np.empty((count, *np.shape(r)[1:]), dtype=np.asarray(r).dtype) for r in parts]
-        for out, r in zip(results, parts, strict=True):
+            if output_tail is None:
+                return fn(*part)
+            views = tuple(out[start : start + rows] for out in results)
+            return fn(*part, out=views[0] if single else views)
+
+    def store(start: int, result: Any) -> None:
+        for out, r in zip(results, result if isinstance(result, tuple) else (result,), strict=True):
             out[start : start + rows] = r
+
+    starts = range(0, count, rows)
+    if output_tail is None:  # the first block's result gives the outputs' dtypes and shapes
+        first = run(0)
+        single = not isinstance(first, tuple)
+        parts = (first,) if single else first
+        results = [np.empty((count, *np.shape(r)[1:]), dtype=np.asarray(r).dtype) for r in parts]
+        store(0, first)
+        run_blocks(lambda i: store(starts[i + 1], run(starts[i + 1])), len(starts) - 1, threads)
+    else:
+        run_blocks(lambda i: run(starts[i]), len(starts), threads)
     shaped = [out.reshape(*batch, *out.shape[1:]) for out in results]
     return shaped[0] if single else tuple(shaped)
 

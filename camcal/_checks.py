@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import math
 from collections.abc import Callable, Sequence
+from contextvars import ContextVar
 from typing import Any
 
 import numpy as np
@@ -57,8 +58,9 @@ ROTATION_TOLERANCE = 1e-5
 Loose enough for matrices stored with 7 significant digits (KITTI, ROS files), tight
 enough to reject anything that is not meant to be a rotation."""
 
-# (start, batch shape, block length) of the block being evaluated by in_blocks, if any
-_BLOCK: list[tuple[int, tuple[int, ...], int]] = []
+# (start, batch shape, block length) of the block being evaluated by in_blocks, if any (a
+# context variable: each thread of camcal.threads.run_blocks evaluates its own block)
+_BLOCK: ContextVar[tuple[int, tuple[int, ...], int] | None] = ContextVar("camcal_block", default=None)
 
 
 def excerpt(value: object, limit: int = 60) -> str:
@@ -87,16 +89,16 @@ class block_offset:  # lower case: a context manager used as a function, ``with 
     axis has ``length`` (the block's rows, ``start`` … ``start + length - 1`` of the flattened
     ``batch``) is reported as the index in the whole ``batch``."""
 
-    __slots__ = ("entry",)
+    __slots__ = ("entry", "token")
 
     def __init__(self, start: int, batch: tuple[int, ...], length: int) -> None:
         self.entry = (start, batch, length)
 
     def __enter__(self) -> None:
-        _BLOCK.append(self.entry)
+        self.token = _BLOCK.set(self.entry)
 
     def __exit__(self, *exc: object) -> None:
-        _BLOCK.pop()
+        _BLOCK.reset(self.token)
 
 
 def _local_index(xp: Any, bad: Any) -> tuple[int, ...]:
@@ -113,8 +115,9 @@ def first_index(xp: Any, bad: Any) -> tuple[int, ...]:
     when inside :func:`block_offset`."""
     index = _local_index(xp, bad)
     shape = tuple(bad.shape)
-    if _BLOCK and index:
-        start, batch, length = _BLOCK[-1]
+    block = _BLOCK.get()
+    if block is not None and index:
+        start, batch, length = block
         if shape[0] == length:  # the leading axis is the flattened batch
             outer = tuple(int(i) for i in np.unravel_index(start + index[0], batch)) if batch else ()
             return outer + index[1:]

@@ -159,5 +159,6 @@ def test_an_error_in_a_block_names_the_whole_batch_index_without_a_second_pass(m
     monkeypatch.setattr(projection, "matrix_terms_into", counting)
     with pytest.raises(camcal.CamcalError, match=r"P\[3, 0\] must be zero .*; got P\[2, 12345\]\[3, 0\] = "):
         camcal.intrinsics_from_projection(P, 640, 480)
-    # evaluated block by block up to the failing one, and not again
-    assert len(calls) > 1 and sum(calls) - calls[0] < 2 * 40000 + 12346 <= sum(calls)
+    # evaluated block by block up to the failing one (and at most the blocks other threads
+    # had started), and not again
+    assert len(calls) > 1 and 2 * 40000 + 12346 <= sum(calls) <= 3 * 40000
