@@ -42,6 +42,7 @@ __all__ = [
     "check_rank",
     "check_rotation",
     "check_rule",
+    "check_scene_bounds",
     "check_shape",
     "check_whole",
     "excerpt",
@@ -132,9 +133,12 @@ def indexed(name: str, index: tuple[int, ...]) -> str:
 
 
 def first_failure(xp: Any, bad: Any, value: Any, name: str) -> str:
-    """``"name[i, j] = v"`` for the first ``True`` of ``bad`` (``"name = v"`` for a scalar)."""
+    """``"name[i, j] = v"`` for the first ``True`` of ``bad`` (``"name = v"`` for a scalar);
+    ``v`` as the Python float, or int for an integer array (an index, a pixel count)."""
     shown = xp.broadcast_to(value, tuple(bad.shape))[_local_index(xp, bad)]
-    shown = float(shown.item() if hasattr(shown, "item") else shown)
+    shown = shown.item() if hasattr(shown, "item") else shown
+    if type(shown) is not int:
+        shown = float(shown)
     return f"{indexed(name, first_index(xp, bad))} = {shown!r}"
 
 
@@ -198,6 +202,28 @@ def check_near_far(xp: Any, near: Any, far: Any) -> None:
         "far",
         "be greater than near (an infinite far plane is far = inf)",
     )
+
+
+def check_scene_bounds(near: Any, far: Any) -> tuple[np.ndarray, np.ndarray]:
+    """A scene's depth bounds (LLFF's poses_bounds, ``Camera.near`` / ``far``,
+    ``CameraBatch.near`` / ``far``) as float64 arrays: numbers (a boolean is not one) with
+    0 < near < far < inf, the rule of :func:`check_near_far` and a finite far; messages name
+    the batch element.
+
+    >>> check_scene_bounds(0.5, 2)
+    (array(0.5), array(2.))
+    >>> check_scene_bounds(np.array([1.0, 2.0]), np.array([3.0, np.inf]))
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: far must be finite (a scene's depth bound); got far[1] = inf
+    """
+    given = {"near": near, "far": far}
+    for name, value in given.items():
+        check_number_dtype(np.asarray(value).dtype, name, value)
+    near, far = (np.asarray(v, dtype=np.float64) for v in given.values())
+    check_near_far(np, near, far)
+    check_rule(np, far < math.inf, far, "far", "be finite (a scene's depth bound)")
+    return near, far
 
 
 def check_choice(value: object, name: str, choices: Sequence[str]) -> str:

@@ -234,7 +234,7 @@ def test_llff_bounds_are_each_images_own_and_flags_override_them():
     batch = camcal.load_batch(path)
     assert batch[1:].near.tolist() == [r.near for r in records[1:]]
     assert batch[2].far == records[2].far
-    with pytest.raises(camcal.CamcalError, match="0 < near < far"):
+    with pytest.raises(camcal.CamcalError, match=r"far must be greater than near .*; got far\[1\] = 1\.0"):
         camcal.CameraBatch(batch.intrinsics, near=np.array([1.0, 2, 3]), far=np.array([2.0, 1, 4]))
 
 

@@ -17,7 +17,7 @@ from typing import Any, overload
 
 import numpy as np
 
-from .._checks import check_choice, check_rotation
+from .._checks import check_choice, check_rotation, check_rule, check_scene_bounds
 from ..conventions import ClipSpace
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
@@ -151,12 +151,8 @@ class CameraBatch:
             checked = _ids(self.groups, n, "groups")
             assert checked is not None
             groups = checked
-            outside = (groups < 0) | (groups >= len(distortions))
-            if outside.any():
-                i = int(np.argmax(outside))
-                raise CamcalError(
-                    f"groups must index distortions (0..{len(distortions) - 1}); got groups[{i}] = {int(groups[i])}"
-                )
+            inside = (groups >= 0) & (groups < len(distortions))
+            check_rule(np, inside, groups, "groups", f"index distortions (0..{len(distortions) - 1})")
         object.__setattr__(self, "groups", read_only(groups))
         object.__setattr__(self, "ids", _ids(self.ids, n, "ids"))
         if self.quaternions is not None:
@@ -183,15 +179,10 @@ class CameraBatch:
             raise CamcalError("near and far must be given together (or neither)")
         if self.near is None:
             return
-        near, far = np.array(self.near, dtype=np.float64), np.array(self.far, dtype=np.float64)
+        near, far = np.array(self.near), np.array(self.far)  # copies: the record's own
         if near.shape != (n,) or far.shape != (n,):
             raise CamcalError(f"near and far must have shape ({n},); got {near.shape} and {far.shape}")
-        bad = ~((near > 0) & (near < far) & (far < np.inf))
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise CamcalError(
-                f"near and far must satisfy 0 < near < far < inf; got near[{i}] = {near[i]!r}, far[{i}] = {far[i]!r}"
-            )
+        near, far = check_scene_bounds(near, far)
         near.setflags(write=False)
         far.setflags(write=False)
         object.__setattr__(self, "near", near)

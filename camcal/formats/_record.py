@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .._backend import Array
-from .._checks import check_rotation, check_shape
+from .._checks import check_rotation, check_scene_bounds, check_shape
 from ..conventions import ClipSpace
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
@@ -218,18 +218,12 @@ class Camera:
             object.__setattr__(self, "translation", _frozen_array(self.translation, (3,), "translation"))
         if self.name is not None:
             check_name(self.name)
-        if (self.near is None) != (self.far is None) or (
-            self.near is not None
-            and not (
-                isinstance(self.near, int | float)
-                and isinstance(self.far, int | float)
-                and 0 < self.near < self.far < math.inf
-            )
-        ):
-            raise CamcalError(
-                f"near and far must be given together with 0 < near < far < inf; got "
-                f"near={self.near!r}, far={self.far!r}"
-            )
+        if (self.near is None) != (self.far is None):
+            raise CamcalError("near and far must be given together (or neither)")
+        if self.near is not None:
+            near, far = check_scene_bounds(self.near, self.far)
+            object.__setattr__(self, "near", float(near))
+            object.__setattr__(self, "far", float(far))
 
     @property
     def has_pose(self) -> bool:

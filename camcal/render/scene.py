@@ -19,6 +19,7 @@ from typing import Any, TypedDict
 
 import numpy as np
 
+from .._checks import check_near_far
 from ..conventions import ClipSpace, clip_space
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
@@ -50,8 +51,7 @@ def scene_depths(near: float, far: float) -> tuple[float, float]:
     >>> scene_depths(0.1, 1000.0)
     (1.0, 100.0)
     """
-    if not (math.isfinite(near) and 0 < near < far):
-        raise CamcalError(f"near and far must satisfy 0 < near < far <= inf; got near = {near!r}, far = {far!r}")
+    check_near_far(np, np.float64(near), np.float64(far))
     if math.isinf(far):
         return 4.0 * near, 100.0 * near
     ratio = far / near

@@ -209,6 +209,29 @@ def test_constructor_checks_name_the_element():
                                   Camera(Intrinsics(1.0, 1.0, 0.0, 0.0, 2, 2), None, np.eye(3), np.zeros(3))])
 
 
+@pytest.mark.parametrize(("near", "far", "message"), [
+    ([0.5, -1.0], [2.0, 3.0], r"near must be positive and finite; got near\[1\] = -1\.0"),
+    ([0.5, 1.0], [2.0, 0.5], r"far must be greater than near .*; got far\[1\] = 0\.5"),
+    ([0.5, 1.0], [np.inf, 3.0], r"far must be finite \(a scene's depth bound\); got far\[0\] = inf"),
+    ([0.5, np.nan], [2.0, 3.0], r"near must be positive and finite; got near\[1\] = nan"),
+    ([True, True], [2.0, 3.0], r"near must be a number; got array\(\[ True,  True\]\) \(a boolean is not a number\)"),
+])
+def test_scene_bounds_follow_one_rule_in_records_and_batches(near, far, message):
+    """0 < near < far < inf and numbers (a boolean is not one), named by element in a batch
+    and by name in a record (camcal._checks.check_scene_bounds)."""
+    K = Intrinsics(np.full(2, 500.0), np.full(2, 500.0), np.zeros(2), np.zeros(2), np.full(2, 64), np.full(2, 48))
+    with pytest.raises(CamcalError, match=message):
+        CameraBatch(K, near=near, far=far)
+    k = Intrinsics(500.0, 500.0, 0.0, 0.0, 64, 48)
+    first_bad = 0 if r"\[0\]" in message else 1
+    record_message = message.replace(rf"\[{first_bad}\]", "").split("; got")[0]
+    with pytest.raises(CamcalError, match=record_message):
+        Camera(k, near=near[first_bad], far=far[first_bad])
+    assert Camera(k, near=1, far=2).near == 1.0
+    with pytest.raises(CamcalError, match="near and far must be given together"):
+        Camera(k, near=1.0)
+
+
 def test_a_batch_from_records_writes_and_reads_back(tmp_path):
     records = formats.load_all(FIXTURES / "colmap_sparse" / "images.txt")
     batch = CameraBatch.from_cameras(records)

@@ -190,8 +190,10 @@ def test_invalid_cameras_are_refused():
     batch = camcal.Intrinsics(np.array([100.0, 200.0]), 100.0, 31.5, 23.5, 64, 48)
     with pytest.raises(CamcalError, match=r"one camera; got fx with shape \(2,\)"):
         check_renderer(batch, NEAR, 100.0, backend="opengl")
-    with pytest.raises(CamcalError, match="near and far must satisfy"):
+    with pytest.raises(CamcalError, match=r"far must be greater than near .*; got far = 0\.5"):
         check_renderer(CAMERAS["wide-320x64"], 1.0, 0.5, backend="opengl")
+    with pytest.raises(CamcalError, match=r"near must be positive and finite; got near = -1\.0"):
+        check_renderer(CAMERAS["wide-320x64"], -1.0, 0.5, backend="opengl")
 
 
 def test_matrix_path_field_without_a_rasterizer():
