@@ -39,9 +39,11 @@ __all__ = [
     "check_near_far",
     "check_number_dtype",
     "check_positive",
+    "check_positive_scalar",
     "check_rank",
     "check_rotation",
     "check_rule",
+    "check_scalar",
     "check_scene_bounds",
     "check_shape",
     "check_whole",
@@ -270,20 +272,45 @@ def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) ->
     return int(width), int(height)
 
 
+def check_scalar(value: object, name: str, rule: str, ok: Callable[[float], bool]) -> float:
+    """``value`` as a float if it is one real number (Python or numpy; a boolean is not a
+    number) for which ``ok`` holds, else ``CamcalError("<name> must <rule>; got <name> = v")``.
+    The one rule for a scalar argument: a tolerance, a sensor width, ``alpha``.
+
+    >>> check_scalar(np.float32(0.5), "alpha", "be a number in [0, 1]", lambda a: 0 <= a <= 1)
+    0.5
+    >>> check_scalar(True, "alpha", "be a number in [0, 1]", lambda a: 0 <= a <= 1)
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: alpha must be a number in [0, 1]; got alpha = True
+    """
+    number = math.nan
+    if not isinstance(value, bool | np.bool_) and isinstance(value, int | float | np.floating | np.integer):
+        try:
+            number = float(value)
+        except OverflowError:  # an int past float64's range
+            number = math.inf if value > 0 else -math.inf
+    if not ok(number) or math.isnan(number):
+        raise CamcalError(f"{name} must {rule}; got {name} = {excerpt(value)}")
+    return number
+
+
 def check_tolerance(value: Any, name: str) -> float:
-    """``value`` as a float if it is a finite real number >= 0 (Python or numpy; a bool is
-    not a number), else a :class:`CamcalError`.
+    """``value`` as a float if it is a finite real number >= 0 (:func:`check_scalar`).
 
     >>> check_tolerance(np.float32(0.5), "tolerance_px")
     0.5
     """
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float | np.floating | np.integer)
-        or not (math.isfinite(value) and value >= 0)
-    ):
-        raise CamcalError(f"{name} must be a finite number >= 0; got {name} = {value!r}")
-    return float(value)
+    return check_scalar(value, name, "be a finite number >= 0", lambda v: math.isfinite(v) and v >= 0)
+
+
+def check_positive_scalar(value: Any, name: str, rule: str = "be a positive finite number") -> float:
+    """``value`` as a float if it is a finite real number > 0 (:func:`check_scalar`).
+
+    >>> check_positive_scalar(36, "sensor_width")
+    36.0
+    """
+    return check_scalar(value, name, rule, lambda v: math.isfinite(v) and v > 0)
 
 
 def check_number_dtype(dtype: Any, name: str, value: object) -> None:

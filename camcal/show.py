@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ._checks import check_positive_scalar
 from .errors import CamcalError
 from .formats._io import write_atomic
 from .formats._record import Camera
@@ -82,10 +83,7 @@ def camera_frustums(cameras: Sequence[Camera], depth: float | None = None) -> di
     R = np.array([c.rotation for c in posed], dtype=np.float64).reshape(-1, 3, 3)
     t = np.array([c.translation for c in posed], dtype=np.float64).reshape(-1, 3)
     centres = -np.einsum("nji,nj->ni", R, t)
-    if depth is None:
-        depth = _frustum_depth(centres)
-    elif not (isinstance(depth, int | float) and math.isfinite(depth) and depth > 0):
-        raise CamcalError(f"depth must be a positive finite number; got {depth!r}")
+    depth = _frustum_depth(centres) if depth is None else check_positive_scalar(depth, "depth")
     rays = []
     for camera in posed:
         K = camera.intrinsics

@@ -11,12 +11,11 @@ for the equidistant model), so its result is the one users of those functions al
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
-from ._checks import check_image_size
+from ._checks import check_image_size, check_scalar
 from .errors import CamcalError
 from .formats._record import Camera
 from .intrinsics import Intrinsics
@@ -56,8 +55,7 @@ def undistort_camera(camera: Camera, *, alpha: float = 0.0, size: tuple[int, int
     import cv2
 
     lens = lens_from_camera(camera)
-    if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not (math.isfinite(alpha) and 0 <= alpha <= 1):
-        raise CamcalError(f"alpha must be a number in [0, 1]; got alpha = {alpha!r}")
+    alpha = check_scalar(alpha, "alpha", "be a number in [0, 1]", lambda a: 0 <= a <= 1)
     width, height = _size(size, camera)
     K = np.asarray(camera.intrinsics.matrix())
     if not camera.is_distorted and lens.model != "equidistant":

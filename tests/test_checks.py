@@ -8,6 +8,8 @@ import pytest
 
 import camcal
 from camcal import _checks
+from camcal.adapters import unity
+from camcal.formats import Camera
 
 K = camcal.Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)
 P = camcal.projection_from_intrinsics(K, 0.1, 100.0)
@@ -118,3 +120,36 @@ def test_tolerances_come_back_as_floats(value):
 def test_tolerances_are_finite_numbers_not_below_zero(value):
     with pytest.raises(camcal.CamcalError, match="tolerance_px must be a finite number >= 0"):
         _checks.check_tolerance(value, "tolerance_px")
+
+
+
+POSED = [Camera(K, None, np.eye(3), np.array([0.0, 0.0, 1.0]))]
+DISTORTED = Camera(K, camcal.Distortion("plumb_bob", (0.1, 0.0, 0.0, 0.0, 0.0)))
+SCALAR_ARGUMENTS = {  # a public function's scalar argument -> a call with that value
+    "alpha": lambda v: camcal.undistort_camera(DISTORTED, alpha=v),
+    "sensor_width": lambda v: unity(K, 0.1, 100.0, sensor_width=v),
+    "tolerance_px": lambda v: camcal.verify(K, 0.1, 100.0, tolerance_px=v, points=10),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SCALAR_ARGUMENTS))
+@pytest.mark.parametrize("value", [True, np.True_, float("nan"), "1", None, 1j, [0.5]])
+def test_scalar_arguments_follow_one_rule(name, value):
+    """A boolean, NaN, text, None, a complex number or a list is refused by name, the value
+    quoted (camcal._checks.check_scalar)."""
+    with pytest.raises(camcal.CamcalError, match=rf"^{name} must .*; got {name} = "):
+        SCALAR_ARGUMENTS[name](value)
+
+
+@pytest.mark.parametrize("name", sorted(SCALAR_ARGUMENTS))
+@pytest.mark.parametrize("value", [np.float32(0.5), np.float64(0.5), 0.5, np.int64(1)])
+def test_scalar_arguments_take_python_and_numpy_numbers_alike(name, value):
+    SCALAR_ARGUMENTS[name](value)
+
+
+@pytest.mark.parametrize("value", [0, -1.0, float("inf"), True, 10**400])
+def test_plot_depth_is_a_positive_finite_number(value, tmp_path):
+    pytest.importorskip("plotly")
+    with pytest.raises(camcal.CamcalError, match=r"^depth must be a positive finite number; got depth = "):
+        camcal.plot_cameras(POSED, tmp_path / "cameras.html", depth=value)
+    assert not list(tmp_path.iterdir())

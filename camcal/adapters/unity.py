@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CamcalError
+from .._checks import check_positive_scalar
 from ..formats import Camera
 from ..intrinsics import Intrinsics
 from ..poses import view_from_extrinsics
@@ -122,8 +122,7 @@ def unity(
     >>> u.focal_length, u.sensor_size, u.lens_shift
     (18.75, (36.0, 20.25), (0.0, 0.0))
     """
-    if not (isinstance(sensor_width, int | float) and 0 < sensor_width < float("inf")):
-        raise CamcalError(f"sensor_width must be a positive number of millimetres; got {sensor_width!r}")
+    sensor_width = check_positive_scalar(sensor_width, "sensor_width", "be a positive finite number of millimetres")
     K, R, t = single_camera(camera, rotation, translation, "a Unity camera")
     width, height = float(K.width), float(K.height)
     P = np.asarray(projection_from_intrinsics(K, near, far, pixel_convention="opencv", api="opengl"), dtype=np.float64)
