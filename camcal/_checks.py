@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import operator
 from collections.abc import Callable, Sequence
 from contextvars import ContextVar
 from typing import Any
@@ -35,6 +36,7 @@ __all__ = [
     "check_flag",
     "check_image_size",
     "check_instance",
+    "check_integer",
     "check_intrinsics",
     "check_near_far",
     "check_number_dtype",
@@ -270,6 +272,28 @@ def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) ->
                 f"{name} {side} must be a whole number of pixels in [1, {largest}]; got {excerpt(number)}"
             )
     return int(width), int(height)
+
+
+def check_integer(value: object, name: str, low: int, high: int | None = None) -> int:
+    """``value`` as an int if it is a Python or numpy integer (never a bool, nor a float
+    such as 2.0) in [``low``, ``high``], else a :class:`CamcalError` naming ``name``: the one
+    rule for a count, a seed, a size in pixels, a number of bits.
+
+    >>> check_integer(np.int64(3), "subdivisions", 1, 1024)
+    3
+    >>> check_integer(2.0, "points", 0)
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: points must be an integer >= 0; got points = 2.0
+    """
+    number = None
+    if not isinstance(value, bool | np.bool_):
+        with contextlib.suppress(TypeError):
+            number = operator.index(value)  # type: ignore[arg-type]
+    if number is None or number < low or (high is not None and number > high):
+        bound = f"an integer in [{low}, {high}]" if high is not None else f"an integer >= {low}"
+        raise CamcalError(f"{name} must be {bound}; got {name} = {excerpt(value)}")
+    return number
 
 
 def check_scalar(value: object, name: str, rule: str, ok: Callable[[float], bool]) -> float:

@@ -61,7 +61,7 @@ from ._backend import (
     is_torch,
     namespace,
 )
-from ._checks import check_choice, check_near_far, check_rule
+from ._checks import check_choice, check_integer, check_near_far, check_rule
 from .conventions import ClipSpace, clip_space
 from .errors import CamcalError
 
@@ -253,8 +253,7 @@ def _unorm_values(value: Any, unorm_bits: int | None) -> Any:
             "low bits (mask Vulkan X8_D24 words with & 0xFFFFFF, shift GL_UNSIGNED_INT_24_8 "
             "words right by 8 first)"
         )
-    if isinstance(bits, bool) or not isinstance(bits, int) or not 1 <= bits <= 32:
-        raise CamcalError(f"unorm_bits must be a whole number from 1 to 32; got {bits!r}")
+    bits = check_integer(bits, "unorm_bits", 1, 32)
     top = 2**bits - 1
     if is_torch(value):
         torch = sys.modules["torch"]

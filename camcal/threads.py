@@ -25,29 +25,30 @@ import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-from .errors import CamcalError
+from ._checks import check_integer
 
-__all__ = ["DEFAULT_MAX_THREADS", "block_threads", "get_num_threads", "run_blocks", "serial", "set_num_threads"]
+__all__ = [
+    "DEFAULT_MAX_THREADS",
+    "MAX_THREADS",
+    "block_threads",
+    "get_num_threads",
+    "run_blocks",
+    "serial",
+    "set_num_threads",
+]
 
 DEFAULT_MAX_THREADS = 8
 """The most threads used by default (``set_num_threads`` and ``CAMCAL_NUM_THREADS`` may ask for more)."""
+
+MAX_THREADS = 1024
+"""The most threads ``set_num_threads`` and ``CAMCAL_NUM_THREADS`` take."""
 
 _chosen: int | None = None
 _SERIAL: contextvars.ContextVar[bool] = contextvars.ContextVar("camcal_serial", default=False)
 
 
-def _count(value: object, where: str) -> int:
-    """A thread count from ``value`` (an int ≥ 1, or its decimal text), or a :class:`CamcalError`."""
-    text = value.strip() if isinstance(value, str) else None
-    if text is not None and text.isascii() and text.isdigit():
-        value = int(text)
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise CamcalError(f"{where} must be a whole number of threads, at least 1; got {value!r}")
-    return value
-
-
 def set_num_threads(n: int | None) -> None:
-    """Use ``n`` threads (≥ 1) for the blocks of large numpy batches; ``None`` goes back to the
+    """Use ``n`` threads (1 … :data:`MAX_THREADS`) for the blocks of large numpy batches; ``None`` goes back to the
     default (``CAMCAL_NUM_THREADS``, else the CPUs available, at most
     :data:`DEFAULT_MAX_THREADS`). Results do not depend on it (module docstring).
 
@@ -56,7 +57,7 @@ def set_num_threads(n: int | None) -> None:
     >>> set_num_threads(None)
     """
     global _chosen
-    _chosen = None if n is None else _count(n, "the thread count")
+    _chosen = None if n is None else check_integer(n, "n", 1, MAX_THREADS)
 
 
 def get_num_threads() -> int:
@@ -68,8 +69,10 @@ def get_num_threads() -> int:
     if _chosen is not None:
         return _chosen
     given = os.environ.get("CAMCAL_NUM_THREADS", "").strip()
-    if given:
-        return _count(given, "CAMCAL_NUM_THREADS")
+    if given:  # decimal digits
+        return check_integer(
+            int(given) if given.isascii() and given.isdigit() else given, "CAMCAL_NUM_THREADS", 1, MAX_THREADS
+        )
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     return max(1, min(cpus, DEFAULT_MAX_THREADS))
 

@@ -23,13 +23,12 @@ from __future__ import annotations
 
 import importlib.util
 import math
-import operator
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ._checks import check_near_far, check_tolerance
+from ._checks import check_integer, check_near_far, check_tolerance
 from .conventions import ClipSpace, clip_space
 from .depth import ndc_depth_from_distance
 from .errors import CamcalError
@@ -84,18 +83,6 @@ def _check_planes(near: Any, far: Any) -> tuple[float, float]:
     return n, f
 
 
-def _count(value: Any, name: str, low: int, high: int | None) -> int:
-    """A whole number in [low, high] (a bool is not a number)."""
-    try:
-        number = operator.index(value) if not isinstance(value, bool) else None
-    except TypeError:
-        number = None
-    if number is None or number < low or (high is not None and number > high):
-        bound = f"an integer in [{low}, {high}]" if high is not None else f"an integer >= {low}"
-        raise CamcalError(f"{name} must be {bound}; got {name} = {value!r}")
-    return number
-
-
 def synthetic_points(
     K: Intrinsics, near: float, far: float, count: int = 1000, seed: int = 0, *, pixel_convention: str = "opencv"
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -111,8 +98,8 @@ def synthetic_points(
     """
     cam = scalar_camera(K, pixel_convention=pixel_convention, purpose="verify")
     near, far = _check_planes(near, far)
-    count = _count(count, "count", 0, MAX_POINTS)
-    rng = np.random.default_rng(_count(seed, "seed", 0, None))
+    count = check_integer(count, "count", 0, MAX_POINTS)
+    rng = np.random.default_rng(check_integer(seed, "seed", 0, None))
     lo = cam.offset - 0.5
     w, h = cam.width, cam.height
     deepest = far if math.isfinite(far) else near * INFINITE_FAR_SPAN
@@ -196,7 +183,7 @@ def verify(
         )
     tolerance_px = check_tolerance(tolerance_px, "tolerance_px")
     tolerance_ndc_depth = check_tolerance(tolerance_ndc_depth, "tolerance_ndc_depth")
-    points, seed = _count(points, "points", 0, MAX_POINTS), _count(seed, "seed", 0, None)
+    points, seed = check_integer(points, "points", 0, MAX_POINTS), check_integer(seed, "seed", 0, None)
     pts, truth = synthetic_points(K, near, far, points, seed, pixel_convention=pixel_convention)
     errors: dict[str, float] = {}
     skipped: dict[str, str] = {}

@@ -10,6 +10,7 @@ import camcal
 from camcal import _checks
 from camcal.adapters import unity
 from camcal.formats import Camera
+from camcal.render import reference_scene
 
 K = camcal.Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)
 P = camcal.projection_from_intrinsics(K, 0.1, 100.0)
@@ -153,3 +154,35 @@ def test_plot_depth_is_a_positive_finite_number(value, tmp_path):
     with pytest.raises(camcal.CamcalError, match=r"^depth must be a positive finite number; got depth = "):
         camcal.plot_cameras(POSED, tmp_path / "cameras.html", depth=value)
     assert not list(tmp_path.iterdir())
+
+
+SPARSE = camcal.SparsePoints(np.zeros((3, 3)), np.zeros((3, 3), np.uint8), np.zeros(3), np.arange(3))
+INTEGER_ARGUMENTS = {  # a public function's integer argument -> a call with that value
+    "points": lambda v: camcal.verify(K, 0.1, 100.0, points=v),
+    "seed": lambda v: camcal.synthetic_points(K, 0.1, 100.0, count=10, seed=v),
+    "subdivisions": lambda v: reference_scene(K, 0.1, 100.0, subdivisions=v),
+    "unorm_bits": lambda v: camcal.distance_from_depth_buffer(np.zeros(4, np.uint32), 0.1, 100.0, unorm_bits=v),
+    "count": lambda v: SPARSE.subsample(v),
+    "n": lambda v: camcal.set_num_threads(v),
+}
+
+
+@pytest.mark.parametrize("name", sorted(INTEGER_ARGUMENTS))
+@pytest.mark.parametrize("value", [True, np.False_, 2.0, -1, "2", 1j, "too large"])
+def test_integer_arguments_follow_one_rule(name, value):
+    """A boolean, a float (even 2.0), text, a complex number, a number below or above the
+    range is refused by name with the range (camcal._checks.check_integer)."""
+    if value == "too large":
+        value = {"points": 10**6 + 1, "subdivisions": 1025, "unorm_bits": 33, "n": 1025}.get(name)
+        if value is None:
+            return  # no upper bound: any seed, any subsample size
+    with pytest.raises(camcal.CamcalError, match=rf"^{name} must be an integer (in \[|>= ).*; got {name} = "):
+        INTEGER_ARGUMENTS[name](value)
+    camcal.set_num_threads(None)
+
+
+@pytest.mark.parametrize("name", sorted(INTEGER_ARGUMENTS))
+@pytest.mark.parametrize("value", [1, np.int64(2), np.uint8(3)])
+def test_integer_arguments_take_python_and_numpy_integers_alike(name, value):
+    INTEGER_ARGUMENTS[name](value)
+    camcal.set_num_threads(None)

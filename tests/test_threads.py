@@ -142,14 +142,14 @@ def test_blocks_and_dask_chunks_stay_on_their_own_thread() -> None:
     assert threads.block_threads() == 4
 
 
-@pytest.mark.parametrize("bad", [0, -1, True, 1.5, "2.0", None])
+@pytest.mark.parametrize("bad", [0, -1, True, 1.5, "2", None])
 def test_a_thread_count_is_a_whole_number_of_at_least_one(bad: object, monkeypatch) -> None:
     if bad is None:
         monkeypatch.setenv("CAMCAL_NUM_THREADS", "many")
-        with pytest.raises(CamcalError, match=r"CAMCAL_NUM_THREADS must be a whole number of threads.*'many'"):
+        with pytest.raises(CamcalError, match=r"CAMCAL_NUM_THREADS must be an integer in \[1, 1024\]; got CAMCAL_NUM_THREADS = 'many'"):
             camcal.get_num_threads()
         return
-    with pytest.raises(CamcalError, match="the thread count must be a whole number of threads, at least 1"):
+    with pytest.raises(CamcalError, match=r"n must be an integer in \[1, 1024\]; got n = "):
         camcal.set_num_threads(bad)  # type: ignore[arg-type]
 
 

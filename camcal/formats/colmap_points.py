@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CamcalError
+from .._checks import check_integer
 from ._io import MAX_FILE_BYTES, Source, read_text
 
 __all__ = ["SparsePoints", "load_colmap_points", "points_beside"]
@@ -49,8 +49,7 @@ class SparsePoints:
     def subsample(self, count: int, seed: int = 0) -> SparsePoints:
         """At most ``count`` of the points, drawn without replacement (the same for a seed),
         in their original order; all of them when there are no more than ``count``."""
-        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
-            raise CamcalError(f"count must be a non-negative int; got {count!r}")
+        count = check_integer(count, "count", 0)
         if len(self) <= count:
             return self
         keep = np.sort(np.random.default_rng(seed).choice(len(self), size=count, replace=False))

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._checks import check_choice, check_shape
+from .._checks import check_choice, check_integer, check_shape
 from ..conventions import ClipSpace, clip_space
 from ..errors import CamcalError
 from ._common import BACKENDS, Renderer, RendererUnavailable, RenderJob, RenderResult, ensure_runtime_dir
@@ -225,9 +225,7 @@ def rasterize(
     positions = _check_array(positions, "positions", (None, 3), "float")
     attributes = _check_array(attributes, "attributes", (None, 3), "float")
     triangles = _check_array(triangles, "triangles", (None, 3), "index")
-    for name, size in (("width", width), ("height", height)):
-        if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not 1 <= size <= 16384:
-            raise CamcalError(f"{name} must be an integer in [1, 16384]; got {name} = {size!r}")
+    width, height = check_integer(width, "width", 1, 16384), check_integer(height, "height", 1, 16384)
     if len(attributes) != len(positions):
         raise CamcalError(
             f"attributes must have one row per position; got {len(attributes)} rows for {len(positions)} positions"

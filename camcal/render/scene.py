@@ -19,9 +19,8 @@ from typing import Any, TypedDict
 
 import numpy as np
 
-from .._checks import check_near_far
+from .._checks import check_integer, check_near_far
 from ..conventions import ClipSpace, clip_space
-from ..errors import CamcalError
 from ..intrinsics import Intrinsics
 from ..poses import eye_from_opencv
 from ..reference import ScalarCamera, camera_points, scalar_camera
@@ -89,15 +88,7 @@ class ReferencePlane:
         ``subdivisions`` quads, two triangles each, N = (subdivisions + 1)², M = 2 ·
         subdivisions². The points are OpenCV camera-frame points; the triangles' vertex order
         is the same for every quad (no culling is assumed)."""
-        if (
-            isinstance(subdivisions, bool)
-            or not isinstance(subdivisions, (int, np.integer))
-            or not (1 <= subdivisions <= _MAX_SUBDIVISIONS)
-        ):
-            raise CamcalError(
-                f"subdivisions must be an integer in [1, {_MAX_SUBDIVISIONS}]; got subdivisions = {subdivisions!r}"
-            )
-        n = int(subdivisions)
+        n = check_integer(subdivisions, "subdivisions", 1, _MAX_SUBDIVISIONS)
         grid_v, grid_u = np.meshgrid(
             np.linspace(self.v0, self.v1, n + 1), np.linspace(self.u0, self.u1, n + 1), indexing="ij"
         )
