@@ -64,6 +64,7 @@ from typing import Any
 
 import numpy as np
 
+from ._checks import check_finite, check_shape
 from .errors import CamcalError
 from .formats._record import Camera, camera_records
 from .intrinsics import Intrinsics, convert_pixel_convention
@@ -843,10 +844,10 @@ def _points_array(points: Any) -> np.ndarray | None:
         raise CamcalError(
             f"points must be an (M, 3) array of numbers or SparsePoints; got {type(points).__name__}"
         ) from None
-    if array.ndim != 2 or array.shape[1] != 3 or array.shape[0] == 0:
-        raise CamcalError(f"points must have shape (M, 3) with M >= 1; got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise CamcalError(f"points must be finite; point {int(np.flatnonzero(~np.isfinite(array).all(1))[0])} is not")
+    check_shape(array, (None, 3), "points", batched=False)
+    if not len(array):
+        raise CamcalError("points must hold at least one point; got shape (0, 3)")
+    check_finite(np, array, "points")
     return array
 
 
@@ -940,8 +941,7 @@ def check_pose_matrices(matrices: Any, names: Sequence[str] | None = None) -> li
     A = np.asarray(matrices, dtype=np.float64)
     if A.ndim != 3 or A.shape[1] not in (3, 4) or A.shape[2] not in (3, 4) or not len(A):
         raise CamcalError(f"matrices must have shape (N, 4, 4), (N, 3, 4) or (N, 3, 3); got shape {A.shape}")
-    if not np.all(np.isfinite(A)):
-        raise CamcalError("matrices must be finite")
+    check_finite(np, A, "matrices")
     A = A[:, :3, :3]
     labels = list(names) if names is not None else [f"#{k}" for k in range(len(A))]
     if len(labels) != len(A):

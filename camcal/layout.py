@@ -107,7 +107,6 @@ def matrix_from_memory(values: Any, *, layout: str) -> np.ndarray:
         host = np.asarray(values.detach().cpu() if hasattr(values, "detach") else values, dtype=np.float64)
     except (TypeError, ValueError):
         raise CamcalError(f"values must be 16 numbers per matrix; got {values!r}") from None
-    if host.ndim < 1 or host.shape[-1] != 16:
-        raise CamcalError(f"values must have shape (*, 16); got shape {host.shape}")
+    check_shape(host, (16,), "values")
     grid = host.reshape(*host.shape[:-1], 4, 4)
     return grid if layout == "row_major" else np.swapaxes(grid, -1, -2)

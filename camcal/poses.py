@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ._backend import Array, coerce, device_of
-from ._checks import check_choice, check_rotation, check_shape, first_index, indexed
+from ._checks import check_choice, check_finite, check_rotation, check_shape, first_index, indexed
 from .conventions import ClipSpace, clip_space
 from .errors import CamcalError
 
@@ -46,9 +46,7 @@ def broadcast_extrinsics(R: Array, t: Array) -> tuple[Any, Array, Array]:
     check_shape(R, (3, 3), "R")
     check_shape(t, (3,), "t")
     check_rotation(xp, R)
-    if not bool(xp.all(xp.isfinite(t))):
-        bad = ~xp.all(xp.isfinite(t), axis=-1)
-        raise CamcalError(f"{indexed('t', first_index(xp, bad))} must be finite")
+    check_finite(xp, t, "t")
     try:
         batch = np.broadcast_shapes(tuple(R.shape[:-2]), tuple(t.shape[:-1]))
     except ValueError:

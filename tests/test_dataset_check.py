@@ -269,7 +269,9 @@ def test_invalid_input():
         check_dataset([])
     with pytest.raises(CamcalError, match=r"cameras\[1\]"):
         check_dataset([Camera(K), "not a camera"])
-    with pytest.raises(CamcalError, match="shape"):
+    with pytest.raises(CamcalError, match=r"points must have shape \(N, 3\); got shape \(4, 2\)"):
         check_dataset([Camera(K)], points=np.zeros((4, 2)))
-    with pytest.raises(CamcalError, match="finite"):
-        check_dataset([Camera(K)], points=np.array([[0.0, np.nan, 1.0]]))
+    with pytest.raises(CamcalError, match="points must hold at least one point"):
+        check_dataset([Camera(K)], points=np.zeros((0, 3)))
+    with pytest.raises(CamcalError, match=r"points must be finite; got points\[1, 1\] = nan"):
+        check_dataset([Camera(K)], points=np.array([[0.0, 0.0, 1.0], [0.0, np.nan, 1.0]]))

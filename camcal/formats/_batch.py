@@ -17,7 +17,7 @@ from typing import Any, overload
 
 import numpy as np
 
-from .._checks import check_choice, check_rotation, check_rule, check_scene_bounds
+from .._checks import check_choice, check_finite, check_rotation, check_rule, check_scene_bounds, check_shape
 from ..conventions import ClipSpace
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
@@ -118,15 +118,10 @@ class CameraBatch:
         if self.rotations is not None:
             R = np.array(self.rotations, dtype=np.float64)
             t = np.array(self.translations, dtype=np.float64)
-            if R.shape != (n, 3, 3) or t.shape != (n, 3):
-                raise CamcalError(
-                    f"rotations must have shape ({n}, 3, 3) and translations ({n}, 3); got {R.shape} and {t.shape}"
-                )
+            check_shape(R, (n, 3, 3), "rotations", batched=False)
+            check_shape(t, (n, 3), "translations", batched=False)
             check_rotation(np, R, "rotations")
-            finite = np.isfinite(t).all(axis=1)
-            if not finite.all():
-                i = int(np.argmax(~finite))
-                raise CamcalError(f"translations must be finite; got translations[{i}] = {t[i].tolist()}")
+            check_finite(np, t, "translations")
             object.__setattr__(self, "rotations", read_only(R))
             object.__setattr__(self, "translations", read_only(t))
         names = (None,) * n if self.names is None else tuple(self.names)
@@ -157,8 +152,9 @@ class CameraBatch:
         object.__setattr__(self, "ids", _ids(self.ids, n, "ids"))
         if self.quaternions is not None:
             q = np.array(self.quaternions, dtype=np.float64)
-            if q.shape != (n, 4) or self.rotations is None:
-                raise CamcalError(f"quaternions must have shape ({n}, 4) and come with rotations; got {q.shape}")
+            check_shape(q, (n, 4), "quaternions", batched=False)
+            if self.rotations is None:
+                raise CamcalError("quaternions must come with rotations")
             object.__setattr__(self, "quaternions", read_only(q))
         if self.group_models is not None:
             models = tuple(self.group_models)
@@ -180,8 +176,8 @@ class CameraBatch:
         if self.near is None:
             return
         near, far = np.array(self.near), np.array(self.far)  # copies: the record's own
-        if near.shape != (n,) or far.shape != (n,):
-            raise CamcalError(f"near and far must have shape ({n},); got {near.shape} and {far.shape}")
+        check_shape(near, (n,), "near", batched=False)
+        check_shape(far, (n,), "far", batched=False)
         near, far = check_scene_bounds(near, far)
         near.setflags(write=False)
         far.setflags(write=False)

@@ -25,6 +25,7 @@ distortion: writing a distorted record warns :class:`DistortionIgnoredWarning`.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -32,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import check_integer, check_positive_scalar, check_scalar
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
 from ..poses import pose_from_extrinsics
@@ -73,30 +75,15 @@ class BlenderCamera:
 
     def __post_init__(self) -> None:
         for name in ("lens", "sensor_width", "sensor_height", "pixel_aspect_x", "pixel_aspect_y"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value) or value <= 0:
-                raise CamcalError(f"{name} must be a positive finite number; got {excerpt(value)}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, check_positive_scalar(getattr(self, name), name))
         for name in ("shift_x", "shift_y"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-                raise CamcalError(f"{name} must be a finite number; got {excerpt(value)}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, check_scalar(getattr(self, name), name, "be a finite number", math.isfinite))
         for name, high in (
             ("resolution_x", MAX_PIXELS),
             ("resolution_y", MAX_PIXELS),
             ("resolution_percentage", _MAX_PERCENTAGE),
         ):
-            value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
-                or not np.isfinite(value)
-                or value != int(value)
-                or not 1 <= value <= high
-            ):
-                raise CamcalError(f"{name} must be a whole number from 1 to {high}; got {excerpt(value)}")
-            object.__setattr__(self, name, int(value))
+            object.__setattr__(self, name, check_integer(getattr(self, name), name, 1, high))
         if not isinstance(self.sensor_fit, str) or self.sensor_fit.upper() not in SENSOR_FITS:
             listed = ", ".join(repr(f) for f in SENSOR_FITS)
             raise CamcalError(f"sensor_fit must be one of {listed}; got {excerpt(self.sensor_fit)}")
@@ -232,7 +219,8 @@ def read(text: str, source: Source, image_size: tuple[int, int] | None = None) -
         "pixel_aspect_y",
     ):
         if key in document:
-            fields[key] = source.number(document[key], f"key {key!r}")
+            number = source.number(document[key], f"key {key!r}")
+            fields[key] = int(number) if key.startswith("resolution") and number.is_integer() else number
         elif key in ("lens", "resolution_x", "resolution_y"):
             source.fail(f"key {key!r}", "missing")
     if "sensor_fit" in document:

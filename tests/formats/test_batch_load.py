@@ -196,8 +196,12 @@ def test_constructor_checks_name_the_element():
     K = Intrinsics(np.full(2, 500.0), np.full(2, 500.0), np.zeros(2), np.zeros(2), np.full(2, 64), np.full(2, 48))
     with pytest.raises(CamcalError, match=r"rotations\[1\]"):
         CameraBatch(K, np.stack([np.eye(3), 2 * np.eye(3)]), np.zeros((2, 3)))
-    with pytest.raises(CamcalError, match=r"translations\[0\]"):
+    with pytest.raises(CamcalError, match=r"translations must be finite; got translations\[0, 0\] = nan"):
         CameraBatch(K, np.stack([np.eye(3)] * 2), np.array([[np.nan, 0, 0], [0, 0, 0]]))
+    with pytest.raises(CamcalError, match=r"rotations must have shape \(2, 3, 3\); got shape \(1, 3, 3\)"):
+        CameraBatch(K, np.eye(3)[None], np.zeros((2, 3)))
+    with pytest.raises(CamcalError, match=r"near must have shape \(2,\); got shape \(3,\)"):
+        CameraBatch(K, near=[1.0, 2.0, 3.0], far=[4.0, 5.0])
     with pytest.raises(CamcalError, match="must have 2 entries"):
         CameraBatch(K, names=("a",))
     with pytest.raises(CamcalError, match=r"groups\[1\] = 5"):

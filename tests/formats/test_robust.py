@@ -186,7 +186,7 @@ def test_huge_integers_are_refused_in_every_text_format(tmp_path, digits):
 def test_blender_resolution_percentage_1e308_is_refused(tmp_path):
     path = tmp_path / "camera.json"
     path.write_text('{"lens": 50, "resolution_x": 1920, "resolution_y": 1080, "resolution_percentage": 1e308}')
-    with pytest.raises(CamcalError, match="resolution_percentage must be a whole number from 1 to 32767"):
+    with pytest.raises(CamcalError, match=r"resolution_percentage must be an integer in \[1, 32767\]; got resolution_percentage = "):
         formats.load(path)
     path.write_text('{"lens": 50, "resolution_x": 2000000000, "resolution_y": 1080, "resolution_percentage": 300}')
     with pytest.raises(CamcalError, match=f"larger than {MAX_PIXELS} pixels"):
