@@ -192,7 +192,7 @@ def check_renderer(
     plane, matrix = _plane_and_matrix(K, near, far, space, pixel_convention, matrix)
     cam = plane.cam
     result = rasterize(
-        matrix, cam.width, cam.height, backend=backend, api=space, depth_format=depth_format, **plane.scene(space)
+        matrix, cam.width, cam.height, backend=backend, api=space, depth_format=depth_format, **plane.scene(api=space)
     )
     covered = result.covered
 

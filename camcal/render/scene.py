@@ -98,7 +98,7 @@ class ReferencePlane:
         triangles = np.concatenate([np.stack([a, b, c], axis=-1), np.stack([a, c, d], axis=-1)])
         return self.points(grid_u.ravel(), grid_v.ravel()), triangles
 
-    def scene(self, api: str | ClipSpace = "opengl", subdivisions: int = 1) -> Scene:
+    def scene(self, subdivisions: int = 1, *, api: str | ClipSpace = "opengl") -> Scene:
         """:meth:`mesh` as :func:`camcal.render.rasterize` keyword arguments: ``positions``
         in the eye frame of ``api``'s clip space, ``triangles``, ``attributes`` the OpenCV
         points (:func:`reference_scene`)."""
@@ -141,4 +141,4 @@ def reference_scene(
     >>> scene["positions"].shape, scene["triangles"].shape, bool((scene["attributes"][:, 2] > 0.1).all())
     ((4, 3), (2, 3), True)
     """
-    return reference_plane(K, near, far, pixel_convention=pixel_convention).scene(api, subdivisions)
+    return reference_plane(K, near, far, pixel_convention=pixel_convention).scene(subdivisions, api=api)
