@@ -48,9 +48,9 @@ _SERIAL: contextvars.ContextVar[bool] = contextvars.ContextVar("camcal_serial", 
 
 
 def set_num_threads(n: int | None) -> None:
-    """Use ``n`` threads (1 … :data:`MAX_THREADS`) for the blocks of large numpy batches; ``None`` goes back to the
-    default (``CAMCAL_NUM_THREADS``, else the CPUs available, at most
-    :data:`DEFAULT_MAX_THREADS`). Results do not depend on it (module docstring).
+    """Use ``n`` threads (1 … :data:`MAX_THREADS`) for the blocks of large numpy batches;
+    ``None`` goes back to the default (``CAMCAL_NUM_THREADS``, else the CPUs available, at
+    most :data:`DEFAULT_MAX_THREADS`). Results do not depend on it (module docstring).
 
     >>> set_num_threads(2); get_num_threads()
     2
@@ -69,7 +69,7 @@ def get_num_threads() -> int:
     if _chosen is not None:
         return _chosen
     given = os.environ.get("CAMCAL_NUM_THREADS", "").strip()
-    if given:  # decimal digits
+    if given:  # decimal digits, else refused as the text it is
         return check_integer(
             int(given) if given.isascii() and given.isdigit() else given, "CAMCAL_NUM_THREADS", 1, MAX_THREADS
         )
