@@ -39,6 +39,7 @@ __all__ = [
     "check_integer",
     "check_intrinsics",
     "check_near_far",
+    "check_number",
     "check_number_dtype",
     "check_positive",
     "check_positive_scalar",
@@ -240,7 +241,7 @@ def check_choice(value: object, name: str, choices: Sequence[str]) -> str:
     if isinstance(value, str) and value.lower() in choices:
         return value.lower()
     listed = ", ".join(repr(c) for c in choices)
-    raise CamcalError(f"{name} must be one of {listed}; got {value!r}")
+    raise CamcalError(f"{name} must be one of {listed}; got {excerpt(value)}")
 
 
 def check_flag(value: object, name: str) -> bool:
@@ -317,6 +318,15 @@ def check_scalar(value: object, name: str, rule: str, ok: Callable[[float], bool
     if not ok(number) or math.isnan(number):
         raise CamcalError(f"{name} must {rule}; got {name} = {excerpt(value)}")
     return number
+
+
+def check_number(value: Any, name: str) -> float:
+    """``value`` as a float if it is one real number, NaN excepted (:func:`check_scalar`).
+
+    >>> check_number(np.int32(3), "near")
+    3.0
+    """
+    return check_scalar(value, name, "be a number", lambda v: True)
 
 
 def check_tolerance(value: Any, name: str) -> float:

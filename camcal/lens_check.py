@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ._checks import check_choice
 from .conventions import ClipSpace, clip_space
 from .errors import CamcalError
 from .formats._record import Camera
@@ -358,8 +359,7 @@ def check_distorted_render(
     """
     from .render import BACKENDS
 
-    if backend not in BACKENDS:
-        raise CamcalError(f"backend must be one of {', '.join(repr(b) for b in BACKENDS)}; got {backend!r}")
+    backend = check_choice(backend, "backend", BACKENDS)
     space = clip_space(backend if api is None else api)
     result = distorted_render(camera, near, far, api=space, oversample=oversample, cubemap=cubemap)
     width, height = result.render_size

@@ -27,10 +27,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
+from ._checks import check_choice, check_number, check_scalar
 from .conventions import ClipSpace, clip_space
 from .depth import distance_from_depth_buffer
 from .errors import CamcalError
@@ -93,12 +93,6 @@ class RenderFace:
     rotation: np.ndarray = field(repr=False)
     view: np.ndarray = field(repr=False)
     rows: int
-
-
-def _as_float(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise CamcalError(f"{name} must be a number; got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,8 +180,7 @@ class DistortedRender:
         example of :func:`distorted_render` warps a render of each pixel's column into
         ``map_x``.
         """
-        if interpolation not in ("linear", "nearest"):
-            raise CamcalError(f"interpolation must be 'linear' or 'nearest'; got {interpolation!r}")
+        interpolation = check_choice(interpolation, "interpolation", ("linear", "nearest"))
         atlas = self.atlas(image)
         edges = None if depth is None else np.asarray(self.atlas(depth), dtype=np.float64)
         if edges is not None and edges.shape != atlas.shape[:2]:
@@ -400,10 +393,8 @@ def distorted_render(
     True
     """
     lens = lens_from_camera(camera)
-    near, far = _as_float(near, "near"), _as_float(far, "far")
-    oversample = _as_float(oversample, "oversample")
-    if not (math.isfinite(oversample) and 0 < oversample <= 16):
-        raise CamcalError(f"oversample must be in (0, 16]; got oversample = {oversample!r}")
+    near, far = check_number(near, "near"), check_number(far, "far")
+    oversample = check_scalar(oversample, "oversample", "be in (0, 16]", lambda v: 0 < v <= 16)
     space = clip_space(api)
     # near, far checked before work
     projection_from_intrinsics(camera.intrinsics, near, far, pixel_convention="opencv", api=space)

@@ -8,7 +8,7 @@ import pytest
 
 import camcal
 from camcal import _checks
-from camcal.adapters import unity
+from camcal.adapters import centring_crop, unity
 from camcal.formats import Camera
 from camcal.render import reference_scene
 
@@ -186,3 +186,34 @@ def test_integer_arguments_follow_one_rule(name, value):
 def test_integer_arguments_take_python_and_numpy_integers_alike(name, value):
     INTEGER_ARGUMENTS[name](value)
     camcal.set_num_threads(None)
+
+
+
+SMALL = Camera(camcal.Intrinsics(60.0, 60.0, 31.5, 23.5, 64, 48), camcal.Distortion("plumb_bob", (0.1, 0.0, 0.0, 0.0, 0.0)))
+
+
+def _warp(interpolation: object) -> object:
+    result = camcal.distorted_render(SMALL, 0.5, 50.0)
+    width, height = result.render_size
+    return result.warp(np.zeros((height, width), np.float32), interpolation=interpolation)
+
+
+CHOICE_ARGUMENTS = {  # a public function's named choice -> (a call with that value, a value it takes)
+    "mode": (lambda v: centring_crop(K, mode=v), "PAD"),
+    "distortion model": (lambda v: camcal.Distortion(v, (0.0, 0.0, 0.0, 0.0, 0.0)), "Plumb_Bob"),
+    "interpolation": (_warp, "Nearest"),
+    "backend": (lambda v: camcal.check_distorted_render(SMALL, 0.5, 50.0, backend=v), None),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CHOICE_ARGUMENTS))
+@pytest.mark.parametrize("value", ["bogus", 3, None, "x" * 10_000])
+def test_choices_follow_one_rule(name, value):
+    """A value outside the choices is refused naming every choice, quoted as an excerpt
+    (camcal._checks.check_choice); letter case does not matter."""
+    call, accepted = CHOICE_ARGUMENTS[name]
+    with pytest.raises(camcal.CamcalError, match=rf"^{name} must be one of '.*'; got ") as caught:
+        call(value)
+    assert len(str(caught.value)) < 300
+    if accepted is not None:
+        call(accepted)

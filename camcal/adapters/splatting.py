@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import check_choice
 from ..conventions import clip_space
 from ..errors import CamcalError
 from ..formats import Camera
@@ -189,8 +190,7 @@ def centring_crop(camera: Intrinsics | Camera, mode: str = "crop") -> CentringCr
     ((0, 0, 601, 480), 300.0)
     """
     K = camera.intrinsics if isinstance(camera, Camera) else camera
-    if mode not in ("crop", "pad"):
-        raise CamcalError(f"mode must be 'crop' or 'pad'; got {mode!r}")
+    mode = check_choice(mode, "mode", ("crop", "pad"))
     if K.skew != 0:
         raise CamcalError(f"a skewed camera (skew = {float(K.skew)!r}) has no centred crop")
     left, width = _centred_span(float(K.cx), int(K.width), mode, "x")

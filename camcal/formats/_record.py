@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .._backend import Array
-from .._checks import check_rotation, check_scene_bounds, check_shape
+from .._checks import check_choice, check_rotation, check_scene_bounds, check_shape, excerpt
 from ..conventions import ClipSpace
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
@@ -53,12 +53,6 @@ MAX_NAME_CHARS = 1024
 """The longest camera or image name camcal reads or writes (characters)."""
 
 
-def _excerpt(value: object) -> str:
-    from ._io import excerpt
-
-    return excerpt(value)
-
-
 class UnreadDataWarning(UserWarning):
     """A calibration file holds numeric data under a key camcal does not read.
 
@@ -85,8 +79,6 @@ def check_name(name: object, what: str = "name") -> str:
     ...
     camcal.errors.CamcalError: name must be printable text; got 'a\\x85b' (character U+0085 at index 1)
     """
-    from ._io import excerpt
-
     if not isinstance(name, str):
         raise CamcalError(f"{what} must be a string or None; got {excerpt(name)}")
     if not name:
@@ -132,24 +124,22 @@ class Distortion:
     coefficients: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        if self.model not in DISTORTION_MODELS:
-            known = ", ".join(repr(m) for m in DISTORTION_MODELS)
-            raise CamcalError(f"distortion model must be one of {known}; got {_excerpt(self.model)}")
+        object.__setattr__(self, "model", check_choice(self.model, "distortion model", tuple(DISTORTION_MODELS)))
         names = DISTORTION_MODELS[self.model]
         values = list(self.coefficients)
         if self.model == "plumb_bob" and len(values) == 4:
             values.append(0.0)
         if len(values) != len(names):
             raise CamcalError(
-                f"distortion model {_excerpt(self.model)} has {len(names)} coefficients "
+                f"distortion model {excerpt(self.model)} has {len(names)} coefficients "
                 f"({' '.join(names)}); got {len(self.coefficients)}"
             )
         checked = []
         for name, value in zip(names, values, strict=True):
             if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-                raise CamcalError(f"distortion coefficient {name} must be a number; got {_excerpt(value)}")
+                raise CamcalError(f"distortion coefficient {name} must be a number; got {excerpt(value)}")
             if not math.isfinite(value):
-                raise CamcalError(f"distortion coefficient {name} must be finite; got {_excerpt(value)}")
+                raise CamcalError(f"distortion coefficient {name} must be finite; got {excerpt(value)}")
             checked.append(float(value))
         object.__setattr__(self, "coefficients", tuple(checked))
 
@@ -293,7 +283,7 @@ def _frozen_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
     try:
         array = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise CamcalError(f"{name} must be an array of numbers; got {_excerpt(value)}") from None
+        raise CamcalError(f"{name} must be an array of numbers; got {excerpt(value)}") from None
     check_shape(array, shape, name, batched=False)
     if not np.all(np.isfinite(array)):
         raise CamcalError(f"{name} must be finite; got {array.tolist()}")
@@ -337,7 +327,7 @@ def warn_distortion_ignored(camera: Camera, target: str = "a projection matrix",
         return
     assert camera.distortion is not None
     named = ", ".join(f"{k}={v:.6g}" for k, v in camera.distortion.named().items() if v)
-    who = f"camera {_excerpt(camera.name)}" if camera.name else "the camera"
+    who = f"camera {excerpt(camera.name)}" if camera.name else "the camera"
     warnings.warn(
         f"{who} has {camera.distortion.model} lens distortion ({named}) that {target} cannot "
         "express; the result is exact only for undistorted images. Undistort the images first "
