@@ -525,17 +525,22 @@ def _refuse_rotation(xp: Any, name: str, bad: Any, values: Any, why: Callable[[f
         raise CamcalError(f"{indexed(name, first_index(xp, bad))} is not a rotation: {why(value)}")
 
 
-def check_instance(value: object, kind: type, name: str) -> None:
-    """``value`` is a ``kind`` (a camcal class), else a :class:`CamcalError` naming both.
+def check_instance(value: object, kind: type | tuple[type, ...], name: str, *, optional: bool = False) -> None:
+    """``value`` is a ``kind`` (one class or a tuple of them; ``None`` too with ``optional``),
+    else a :class:`CamcalError` naming what it must be and the type it is (camcal's classes by
+    their public name, ``camcal.Camera``).
 
-    >>> check_instance(3.0, str, "language")
+    >>> check_instance(3.0, (int, str), "label", optional=True)
     Traceback (most recent call last):
     ...
-    camcal.errors.CamcalError: language must be a str; got float 3.0
+    camcal.errors.CamcalError: label must be an int or a str (or None); got float
     """
-    if not isinstance(value, kind):
-        article = "an" if kind.__name__[0] in "aeiouAEIOU" else "a"
-        raise CamcalError(f"{name} must be {article} {kind.__name__}; got {type(value).__name__} {value!r}")
+    if isinstance(value, kind) or (optional and value is None):
+        return
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    names = [f"camcal.{k.__name__}" if k.__module__.startswith("camcal") else k.__name__ for k in kinds]
+    wanted = " or ".join(f"{'an' if n[0] in 'aeiouAEIOU' else 'a'} {n}" for n in names)
+    raise CamcalError(f"{name} must be {wanted}{' (or None)' if optional else ''}; got {type(value).__name__}")
 
 
 def check_intrinsics(K: object, name: str = "K") -> None:

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_finite, check_shape
+from ._checks import check_finite, check_instance, check_shape
 from .errors import CamcalError
 from .formats._record import DISTORTION_MODELS, Camera
 from .reference import ScalarCamera, scalar_camera
@@ -256,8 +256,7 @@ def lens_from_camera(camera: Camera) -> Lens:
     >>> round(lens.limit, 6)   # r (1 - 0.5 r²) grows up to r = 1/√1.5
     0.816497
     """
-    if not isinstance(camera, Camera):
-        raise CamcalError(f"camera must be a camcal.Camera; got {type(camera).__name__}")
+    check_instance(camera, Camera, "camera")
     intrinsics = scalar_camera(camera.intrinsics, purpose="a lens")
     model = "pinhole" if camera.distortion is None else camera.distortion.model
     if model not in (*LENS_MODELS, "pinhole"):

@@ -12,8 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 from ._backend import coerce
-from ._checks import check_instance, check_intrinsics, check_whole
-from .errors import CamcalError
+from ._checks import check_integer, check_intrinsics, check_whole
 from .intrinsics import Intrinsics, pixel_centre_offset
 
 __all__ = ["crop_intrinsics", "scale_intrinsics", "tile_intrinsics"]
@@ -77,11 +76,8 @@ def tile_intrinsics(K: Intrinsics, columns: int, rows: int) -> list[list[Intrins
     (320, 240, -0.5, -0.5)
     """
     check_intrinsics(K)
-    check_instance(columns, int, "columns")
-    check_instance(rows, int, "rows")
     width, height = int(K.width), int(K.height)
-    if isinstance(columns, bool) or isinstance(rows, bool) or not (1 <= columns <= width and 1 <= rows <= height):
-        raise CamcalError(f"columns and rows must be whole numbers from 1 to the image size; got {columns!r}, {rows!r}")
+    columns, rows = check_integer(columns, "columns", 1, width), check_integer(rows, "rows", 1, height)
     xs = [width * i // columns for i in range(columns + 1)]
     ys = [height * j // rows for j in range(rows + 1)]
     return [

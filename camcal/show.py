@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_positive_scalar
+from ._checks import check_finite, check_positive_scalar, check_shape
 from .errors import CamcalError
 from .formats._io import write_atomic
 from .formats._record import Camera
@@ -369,8 +369,8 @@ def plot_cameras(
         subsample = getattr(points, "subsample", None)
         chosen = subsample(max_points) if subsample is not None else points
         xyz = np.asarray(getattr(chosen, "xyz", chosen), dtype=np.float64)
-        if xyz.ndim != 2 or xyz.shape[1] != 3 or not np.all(np.isfinite(xyz)):
-            raise CamcalError(f"points must be finite with shape (M, 3); got shape {xyz.shape}")
+        check_shape(xyz, (None, 3), "points", batched=False)
+        check_finite(np, xyz, "points")
         total = len(points) if subsample is not None else len(xyz)
         if subsample is None and len(xyz) > max_points:
             xyz = xyz[np.sort(np.random.default_rng(0).choice(len(xyz), size=max_points, replace=False))]

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_image_size, check_scalar
+from ._checks import check_image_size, check_instance, check_scalar
 from .errors import CamcalError
 from .formats._record import Camera
 from .intrinsics import Intrinsics
@@ -107,8 +107,7 @@ def undistort_maps(camera: Camera, new_camera: Camera) -> tuple[np.ndarray, np.n
     ((480, 640), dtype('float32'))
     """
     lens = lens_from_camera(camera)
-    if not isinstance(new_camera, Camera):
-        raise CamcalError(f"new_camera must be a camcal.Camera; got {type(new_camera).__name__}")
+    check_instance(new_camera, Camera, "new_camera")
     if new_camera.is_distorted or (new_camera.distortion is not None and new_camera.distortion.model == "equidistant"):
         raise CamcalError("new_camera must be a pinhole (no distortion): it describes the undistorted images")
     K = new_camera.intrinsics

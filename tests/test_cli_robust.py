@@ -361,7 +361,7 @@ def test_the_layout_writer_refuses_wrong_types():
         camcal_json.layout(np.eye(3))
     with pytest.raises(CamcalError, match="both rotation and translation"):
         camcal_json.layout(K, rotation=np.eye(3))
-    with pytest.raises(CamcalError, match="must be a camcal.Camera record"):
+    with pytest.raises(CamcalError, match="camera must be a camcal.Camera; got Intrinsics"):
         camcal_json.document(K)
 
 

@@ -59,7 +59,9 @@ def test_crop_and_tile_arguments_are_checked():
     K = camcal.Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)
     with pytest.raises(camcal.CamcalError, match="x must be a whole number of pixels"):
         camcal.crop_intrinsics(K, 0.5, 0, 10, 10)
-    with pytest.raises(camcal.CamcalError, match="columns and rows"):
+    with pytest.raises(camcal.CamcalError, match=r"columns must be an integer in \[1, 640\]; got columns = 0"):
         camcal.tile_intrinsics(K, 0, 2)
+    with pytest.raises(camcal.CamcalError, match=r"rows must be an integer in \[1, 480\]; got rows = True"):
+        camcal.tile_intrinsics(K, 2, True)
     with pytest.raises(camcal.CamcalError, match="width must be a positive whole number"):
         camcal.scale_intrinsics(K, -1, 240)

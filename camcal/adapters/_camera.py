@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import check_rotation
+from .._checks import check_finite, check_instance, check_rotation, check_shape
 from ..errors import CamcalError
 from ..formats import Camera, warn_distortion_ignored
 from ..intrinsics import Intrinsics
@@ -29,7 +29,7 @@ def single_camera(
     elif isinstance(camera, Intrinsics):
         K = camera
     else:
-        raise CamcalError(f"camera must be a camcal.Intrinsics or a camcal.Camera; got {type(camera).__name__}")
+        check_instance(camera, (Intrinsics, Camera), "camera")
     if K.batch_shape != ():
         raise CamcalError(f"an adapter takes one camera; got intrinsics of batch shape {K.batch_shape}")
     if (rotation is None) != (translation is None):
@@ -38,11 +38,10 @@ def single_camera(
         return K, None, None
     R = np.asarray(rotation, dtype=np.float64)
     t = np.asarray(translation, dtype=np.float64)
-    if R.shape != (3, 3) or t.shape != (3,):
-        raise CamcalError(f"rotation must be 3 x 3 and translation 3; got shapes {R.shape} and {t.shape}")
-    if not np.all(np.isfinite(t)):
-        raise CamcalError(f"translation must be finite; got {t.tolist()}")
-    check_rotation(np, np.asarray(R, dtype=np.float64), "rotation")
+    check_shape(R, (3, 3), "rotation", batched=False)
+    check_shape(t, (3,), "translation", batched=False)
+    check_finite(np, t, "translation")
+    check_rotation(np, R, "rotation")
     return K, R, t
 
 

@@ -17,7 +17,15 @@ from typing import Any, overload
 
 import numpy as np
 
-from .._checks import check_choice, check_finite, check_rotation, check_rule, check_scene_bounds, check_shape
+from .._checks import (
+    check_choice,
+    check_finite,
+    check_instance,
+    check_rotation,
+    check_rule,
+    check_scene_bounds,
+    check_shape,
+)
 from ..conventions import ClipSpace
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
@@ -38,8 +46,7 @@ def _column(value: Any, n: int | None, name: str) -> np.ndarray:
 
 
 def _batch_intrinsics(K: Any, name: str, n: int | None = None) -> Intrinsics:
-    if not isinstance(K, Intrinsics):
-        raise CamcalError(f"{name} must be a camcal.Intrinsics with array fields of shape (N,); got {type(K).__name__}")
+    check_instance(K, Intrinsics, name)
     shape = K.batch_shape
     if len(shape) != 1 and not (shape == () and n is not None):
         raise CamcalError(f"{name} must have batch shape (N,); got {shape}")
@@ -135,8 +142,7 @@ class CameraBatch:
         if not distortions:
             raise CamcalError("distortions must have one entry per camera group; got none")
         for g, d in enumerate(distortions):
-            if d is not None and not isinstance(d, Distortion):
-                raise CamcalError(f"distortions[{g}] must be a Distortion or None; got {type(d).__name__}")
+            check_instance(d, Distortion, f"distortions[{g}]", optional=True)
         object.__setattr__(self, "distortions", distortions)
         if self.groups is None:
             if len(distortions) != 1:

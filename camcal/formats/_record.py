@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .._backend import Array
-from .._checks import check_choice, check_rotation, check_scene_bounds, check_shape, excerpt
+from .._checks import check_choice, check_instance, check_rotation, check_scene_bounds, check_shape, excerpt
 from ..conventions import ClipSpace
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
@@ -193,12 +193,10 @@ class Camera:
     far: float | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.intrinsics, Intrinsics):
-            raise CamcalError(f"intrinsics must be a camcal.Intrinsics; got {type(self.intrinsics).__name__}")
+        check_instance(self.intrinsics, Intrinsics, "intrinsics")
         if self.intrinsics.batch_shape != ():
             raise CamcalError(f"a Camera holds one camera; got intrinsics of batch shape {self.intrinsics.batch_shape}")
-        if self.distortion is not None and not isinstance(self.distortion, Distortion):
-            raise CamcalError(f"distortion must be a Distortion or None; got {type(self.distortion).__name__}")
+        check_instance(self.distortion, Distortion, "distortion", optional=True)
         if (self.rotation is None) != (self.translation is None):
             raise CamcalError("rotation and translation must be given together (or neither)")
         if self.rotation is not None:
@@ -303,8 +301,7 @@ def camera_records(cameras: Camera | Sequence[Camera], empty: str) -> list[Camer
     if not records:
         raise CamcalError(empty)
     for index, record in enumerate(records):
-        if not isinstance(record, Camera):
-            raise CamcalError(f"cameras[{index}] must be a camcal.formats.Camera; got {type(record).__name__}")
+        check_instance(record, Camera, f"cameras[{index}]")
     return records
 
 

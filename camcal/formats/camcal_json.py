@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import check_instance
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics, convert_pixel_convention
 from ._io import Source, json_object
@@ -143,8 +144,7 @@ def layout(
             f"intrinsics must be a camcal.Intrinsics; got {type(K).__name__} (build one with "
             "camcal.Intrinsics(fx=, fy=, cx=, cy=, width=, height=))"
         )
-    if distortion is not None and not isinstance(distortion, Distortion):
-        raise CamcalError(f"distortion must be a camcal.Distortion or None; got {type(distortion).__name__}")
+    check_instance(distortion, Distortion, "distortion", optional=True)
     if (rotation is None) != (translation is None):
         raise CamcalError("a pose needs both rotation and translation")
     out: dict[str, Any] = {
@@ -175,8 +175,7 @@ def layout(
 
 def document(camera: Camera) -> dict[str, Any]:
     """The JSON-ready dictionary of one record (the layout in the module docstring)."""
-    if not isinstance(camera, Camera):
-        raise CamcalError(f"camera must be a camcal.Camera record; got {type(camera).__name__}")
+    check_instance(camera, Camera, "camera")
     pose = (camera.rotation, camera.translation) if camera.has_pose else (None, None)
     return layout(
         camera.intrinsics, distortion=camera.distortion, rotation=pose[0], translation=pose[1], name=camera.name

@@ -206,7 +206,7 @@ def test_constructor_checks_name_the_element():
         CameraBatch(K, names=("a",))
     with pytest.raises(CamcalError, match=r"groups\[1\] = 5"):
         CameraBatch(K, distortions=(None, None), groups=[0, 5])
-    with pytest.raises(CamcalError, match="Intrinsics with array fields"):
+    with pytest.raises(CamcalError, match="intrinsics must be a camcal.Intrinsics; got ndarray"):
         CameraBatch(np.eye(3))
     with pytest.raises(CamcalError, match="posed cameras or unposed"):
         CameraBatch.from_cameras([Camera(Intrinsics(1.0, 1.0, 0.0, 0.0, 2, 2)),
