@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ._checks import check_whole
 from .conventions import ClipSpace, clip_space
 from .errors import CamcalError
 from .intrinsics import Intrinsics, pixel_centre_offset
@@ -101,8 +102,7 @@ def scalar_camera(K: Intrinsics, *, pixel_convention: str = "opencv", purpose: s
             )
         values[name] = float(array.reshape(()))
     for name in ("width", "height"):
-        if not values[name].is_integer():
-            raise CamcalError(f"{name} must be a whole number of pixels; got {name} = {values[name]!r}")
+        check_whole(np, np.float64(values[name]), name, positive=True)
     pixel_centre_offset(pixel_convention)  # validates the name
     return ScalarCamera(
         values["fx"],

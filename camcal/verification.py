@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_integer, check_near_far, check_tolerance
+from ._checks import check_integer, check_near_far, check_tolerance, excerpt
 from .conventions import ClipSpace, clip_space
 from .depth import ndc_depth_from_distance
 from .errors import CamcalError
@@ -73,7 +73,7 @@ def _plane(value: Any, name: str) -> float:
     """A near or far distance as a Python float (one number: Python, numpy or torch)."""
     array = as_float64(value) if not isinstance(value, bool) else None
     if array is None or array.size != 1:
-        raise CamcalError(f"{name} must be one number; got {name} = {value!r}")
+        raise CamcalError(f"{name} must be one number; got {name} = {excerpt(value)}")
     return float(array.reshape(()))
 
 

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._checks import check_choice, check_integer, check_shape
+from .._checks import check_choice, check_finite, check_integer, check_shape
 from ..conventions import ClipSpace, clip_space
 from ..errors import CamcalError
 from ._common import BACKENDS, Renderer, RendererUnavailable, RenderJob, RenderResult, ensure_runtime_dir
@@ -150,9 +150,8 @@ def _check_array(value: Any, name: str, shape: tuple[int | None, ...], kind: str
     check_shape(array, shape, name, batched=False)
     if kind == "float" and not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
         raise CamcalError(f"{name} must be real numbers; got dtype {array.dtype}")
-    if kind == "float" and not np.all(np.isfinite(array)):
-        index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
-        raise CamcalError(f"{name} must be finite; got {name}{list(index)} = {array[index]}")
+    if kind == "float":
+        check_finite(np, array, name)
     if kind == "index" and not np.issubdtype(array.dtype, np.integer):
         raise CamcalError(f"{name} must be integer vertex indices; got dtype {array.dtype}")
     return array
