@@ -160,7 +160,7 @@ def check_rule(xp: Any, ok: Any, value: Any | Callable[[], Any], name: str, rule
     if not bool(xp.all(ok)):
         if callable(value):
             value = value()
-        raise CamcalError(f"{name.format('')} must {rule}; got {first_failure(xp, ~ok, value, name)}")
+        raise CamcalError(f"{name.format('')} must {rule}; got {first_failure(xp, ~xp.asarray(ok), value, name)}")
 
 
 def _within(value: Any, low: float, high: float) -> bool:
@@ -267,12 +267,24 @@ def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) ->
         width, height = value
     except (TypeError, ValueError):
         raise CamcalError(f"{name} must be (width, height); got {excerpt(value)}") from None
-    for side, number in (("width", width), ("height", height)):
-        if isinstance(number, bool) or not isinstance(number, int | np.integer) or not 1 <= number <= largest:
-            raise CamcalError(
-                f"{name} {side} must be a whole number of pixels in [1, {largest}]; got {excerpt(number)}"
-            )
-    return int(width), int(height)
+    sides = []
+    for side, given in (("width", width), ("height", height)):
+        number = _integer(given)
+        if number is None or not 1 <= number <= largest:
+            raise CamcalError(f"{name} {side} must be a whole number of pixels in [1, {largest}]; got {excerpt(given)}")
+        sides.append(number)
+    return sides[0], sides[1]
+
+
+def _integer(value: object) -> int | None:
+    """``value`` as an int if it is a Python or numpy integer (never a bool, nor a float such
+    as 2.0), else ``None``."""
+    if isinstance(value, bool | np.bool_):
+        return None
+    try:
+        return operator.index(value)  # type: ignore[arg-type]
+    except TypeError:
+        return None
 
 
 def check_integer(value: object, name: str, low: int, high: int | None = None) -> int:
@@ -287,10 +299,7 @@ def check_integer(value: object, name: str, low: int, high: int | None = None) -
     ...
     camcal.errors.CamcalError: points must be an integer >= 0; got points = 2.0
     """
-    number = None
-    if not isinstance(value, bool | np.bool_):
-        with contextlib.suppress(TypeError):
-            number = operator.index(value)  # type: ignore[arg-type]
+    number = _integer(value)
     if number is None or number < low or (high is not None and number > high):
         bound = f"an integer in [{low}, {high}]" if high is not None else f"an integer >= {low}"
         raise CamcalError(f"{name} must be {bound}; got {name} = {excerpt(value)}")

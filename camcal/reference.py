@@ -102,7 +102,7 @@ def scalar_camera(K: Intrinsics, *, pixel_convention: str = "opencv", purpose: s
             )
         values[name] = float(array.reshape(()))
     for name in ("width", "height"):
-        check_whole(np, np.float64(values[name]), name, positive=True)
+        check_whole(np, values[name], name, positive=True)
     pixel_centre_offset(pixel_convention)  # validates the name
     return ScalarCamera(
         values["fx"],

@@ -98,18 +98,17 @@ def serial() -> Iterator[None]:
 
 
 def run_blocks(task: Callable[[int], None], count: int, threads: int | None = None) -> None:
-    """``task(i)`` for every block ``i`` in ``range(count)``, on up to :func:`block_threads`
-    threads (at most ``threads``, when given; the caller's thread among them), each in a copy
-    of the caller's context (numpy's ``errstate``, :func:`camcal._checks.block_offset`). Blocks start in order; when one
-    raises, no later block starts, and the exception of the first failing block is raised
-    once every running block has finished.
+    """``task(i)`` for every block ``i`` in ``range(count)``, on up to ``threads`` threads
+    (default :func:`block_threads`; the caller's thread among them), each in a copy of the
+    caller's context (numpy's ``errstate``, :func:`camcal._checks.block_offset`). Blocks
+    start in order; when one raises, no later block starts, and the exception of the first
+    failing block is raised once every running block has finished.
 
     >>> done = []
     >>> run_blocks(done.append, 5); sorted(done)
     [0, 1, 2, 3, 4]
     """
-    most = block_threads() if threads is None else min(threads, block_threads())
-    threads = min(most, count)
+    threads = min(block_threads() if threads is None else threads, count)
     if threads <= 1:
         for i in range(count):
             task(i)

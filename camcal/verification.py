@@ -79,7 +79,7 @@ def _plane(value: Any, name: str) -> float:
 
 def _check_planes(near: Any, far: Any) -> tuple[float, float]:
     n, f = _plane(near, "near"), _plane(far, "far")
-    check_near_far(np, np.float64(n), np.float64(f))
+    check_near_far(np, n, f)
     return n, f
 
 

@@ -21,7 +21,7 @@ import camcal.threads as threads
 import camcal.view_projection as view_projection
 from camcal.errors import CamcalError
 
-N = 9000  # blocks of 1024 rows (in_blocks' least): 9 blocks on one thread, 3 on several
+N = 9000  # 9 blocks of 1024 rows (in_blocks' least, with the threaded scale set to 1)
 
 
 @pytest.fixture(autouse=True)

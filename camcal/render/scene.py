@@ -50,7 +50,7 @@ def scene_depths(near: float, far: float) -> tuple[float, float]:
     >>> scene_depths(0.1, 1000.0)
     (1.0, 100.0)
     """
-    check_near_far(np, np.float64(near), np.float64(far))
+    check_near_far(np, near, far)
     if math.isinf(far):
         return 4.0 * near, 100.0 * near
     ratio = far / near
