@@ -15,6 +15,9 @@ empty strings, missing files, directories, FIFOs) run in-process through
 ``cli.main.main(argv)``: exit 2 with exactly one ``camcal: error:`` line and no traceback,
 or success with only ``camcal: warning:`` lines on stderr and no ``nan`` on stdout.
 
+The environment: hostile ``CAMCAL_NUM_THREADS`` values under a batch large enough for the
+threaded kernels: one error line and no file written; valid counts write the same bytes.
+
 The budget is a count of cases (no timing): :data:`TOTAL_MUTATIONS` mutants shared among the
 fixture files, each through 1 + the number of formats readers, and the CLI list below; all
 deterministic (``random.Random`` with fixed string seeds), the same locally as in CI. Replay one case with
@@ -374,3 +377,36 @@ def test_found_files_are_refused(tmp_path, name):
         (tmp_path / filename).write_text(text, encoding="utf-8")
     outcome, value = _attempt(tmp_path / target, None, None)
     assert outcome == "refused", value
+
+
+# --- the environment: a hostile CAMCAL_NUM_THREADS reaches the batch kernels of a large batch ---
+
+HOSTILE_THREAD_COUNTS = ["0", "-1", "many", "1.5", "1e3", "٣", "２", "1025", "9" * 400, "0x2", "2 3"]
+
+
+def test_hostile_thread_counts_are_one_error_line_and_write_nothing(tmp_path, monkeypatch):
+    """A batch large enough for several threads, under every hostile CAMCAL_NUM_THREADS: one
+    `camcal: error:` line naming the variable and no output file; any valid count gives the
+    same file bytes."""
+    n = 120_000
+    rng = np.random.default_rng(5)
+    table = np.column_stack([rng.uniform(100, 2000, (n, 2)), rng.uniform(0, 600, (n, 2)),
+                             np.full(n, 640.0), np.full(n, 480.0)])
+    source = tmp_path / "cameras.npy"
+    np.save(source, table)
+    out = tmp_path / "out.npz"
+    argv = ["to-gl", "--input", str(source), "--all", "--near", "0.1", "--far", "100", "-o", str(out)]
+    for value in HOSTILE_THREAD_COUNTS:
+        monkeypatch.setenv("CAMCAL_NUM_THREADS", value)
+        code, _, err = _run_cli(argv)
+        assert code == 2, (value, err)
+        assert err.startswith("camcal: error: CAMCAL_NUM_THREADS must be an integer in [1, 1024]"), (value, err)
+        assert len(err.splitlines()) == 1, (value, err)
+        assert not out.exists(), value
+    written = {}
+    for value in ("1", "2", "7"):
+        monkeypatch.setenv("CAMCAL_NUM_THREADS", value)
+        assert _run_cli(argv)[0] == 0, value
+        written[value] = out.read_bytes()
+        out.unlink()
+    assert written["1"] == written["2"] == written["7"]
