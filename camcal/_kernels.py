@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -31,9 +31,25 @@ from ._checks import check_near_far, rotation_tolerance, rotations_plainly_valid
 from ._perspective import _ZEROS, depth_row, far_slack
 from .conventions import ClipSpace
 
-__all__ = ["flat", "matrix_terms_into", "plane_terms", "projection_into", "view_projection_into"]
+__all__ = ["BlockCamera", "flat", "matrix_terms_into", "plane_terms", "projection_into", "view_projection_into"]
 
 Float = Any  # a numpy array or numpy scalar of a floating dtype
+
+
+class BlockCamera(NamedTuple):
+    """One block's cameras as the kernels take them: ``fx, fy, px, py, w, h, s`` with the
+    principal point deferred (p = c + 1/2 - o, o the pixel convention's offset), and the
+    depth row terms ``a, b`` (:func:`plane_terms`); each of batch ``(m,)`` or a scalar."""
+
+    fx: Float
+    fy: Float
+    px: Float
+    py: Float
+    w: Float
+    h: Float
+    s: Float
+    a: Float
+    b: Float
 
 
 def flat(value: np.ndarray, batch: tuple[int, ...], tail: tuple[int, ...] = ()) -> np.ndarray:
@@ -83,18 +99,11 @@ def shared_plane_terms(arrays: list[Any], space: ClipSpace) -> tuple[tuple[Float
     return shared, np.result_type(*arrays)
 
 
-def projection_into(
-    out: np.ndarray,
-    camera: tuple[Float, ...],
-    depth: tuple[Float, Float],
-    space: ClipSpace,
-) -> np.ndarray:
-    """The render projection matrices of ``camera`` = ``(fx, fy, px, py, w, h, s)`` and the
-    depth row terms ``depth`` = ``(a, b)`` (:func:`plane_terms`), written into the
-    zero-filled ``out`` ``(*, 4, 4)``: :func:`camcal.projection.camera_terms`, then
+def projection_into(out: np.ndarray, camera: BlockCamera, space: ClipSpace) -> np.ndarray:
+    """The render projection matrices of ``camera``, written into the zero-filled ``out``
+    ``(*, 4, 4)``: :func:`camcal.projection.camera_terms`, then
     :func:`camcal._perspective.perspective_entries`, each entry + 0.0."""
-    fx, fy, px, py, w, h, s = camera
-    a, b = depth
+    fx, fy, px, py, w, h, s, a, b = camera
     hand, y = space.forward_sign, space.y_sign
     np.divide(2 * fx, w, out=out[..., 0, 0])  # m00 = 2 fx / w >= +0: + 0.0 changes nothing
     _write((0.0 - 2 * s) / w, 1.0, out[..., 0, 1])
@@ -158,16 +167,10 @@ def _rotations_plain(r: np.ndarray, tolerance: float) -> bool:
 
 
 def view_projection_into(
-    out: np.ndarray,
-    camera: tuple[Float, ...],
-    depth: tuple[Float, Float],
-    R: np.ndarray,
-    t: np.ndarray,
-    space: ClipSpace,
-    checked: Callable[[], Any],
+    out: np.ndarray, camera: BlockCamera, R: np.ndarray, t: np.ndarray, space: ClipSpace, checked: Callable[[], Any]
 ) -> np.ndarray:
     """P · V of one block, ``out`` ``(m, 4, 4)`` for ``R`` ``(m, 3, 3)``, ``t`` ``(m, 3)``
-    and camera values of batch ``(m,)`` or ``()``; checks every ``R``: when they are not
+    and ``camera`` of batch ``(m,)`` or ``()``; checks every ``R``: when they are not
     plainly rotations, ``checked()`` runs :func:`camcal._checks.check_rotation` on them as the
     caller holds them (naming the first that is not one). Called under
     ``np.errstate(all="ignore")``, once for all blocks (:func:`_rotations_plain`).
@@ -186,8 +189,7 @@ def view_projection_into(
     rows[:, 3] = t.T
     if not _rotations_plain(rows[:, :3], rotation_tolerance(dtype)):
         checked()
-    fx, fy, px, py, w, h, s = camera
-    a, b = depth
+    fx, fy, px, py, w, h, s, a, b = camera
     y = space.y_sign
     # coefficients of r1 and r2 in M0 and M1: [[-m01, -m02], [-y m11, -y m12]] (a shared
     # camera's stay scalars); a negated coefficient of a later term becomes a subtraction of

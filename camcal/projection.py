@@ -24,7 +24,7 @@ import numpy as np
 
 from ._backend import SCALAR_TYPES, Array, as_python, coerce, dask_blocks, in_blocks, is_dask
 from ._checks import check_instance, check_intrinsics, check_near_far, check_rule, check_shape
-from ._kernels import flat, matrix_terms_into, plane_terms, projection_into, shared_plane_terms
+from ._kernels import BlockCamera, flat, matrix_terms_into, plane_terms, projection_into, shared_plane_terms
 from ._perspective import (
     PACK_4X4,
     PRESET_SIGNS,
@@ -211,9 +211,9 @@ def _projection_numpy(space: ClipSpace, arrays: list[Array], offset: float) -> A
     def block(*values: Any, out: np.ndarray | None = None) -> Array:
         if out is None:
             out = np.zeros((*np.broadcast_shapes(*(v.shape for v in values)), 4, 4), dtype=dtype)
-        depth = shared if shared is not None else plane_terms(values[7], values[8], space)
+        a, b = shared if shared is not None else plane_terms(values[7], values[8], space)
         fx, fy, cx, cy, w, h, s = values[:7]
-        return projection_into(out, (fx, fy, cx + offset, cy + offset, w, h, s), depth, space)
+        return projection_into(out, BlockCamera(fx, fy, cx + offset, cy + offset, w, h, s, a, b), space)
 
     return in_blocks(block, arrays, tails=[0] * len(arrays), output_tail=(4, 4))
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from ._backend import Array, dask_blocks, in_blocks, is_dask
 from ._checks import ROTATION_TOLERANCE, check_finite, check_near_far, check_rotation, check_shape
-from ._kernels import flat, plane_terms, shared_plane_terms, view_projection_into
+from ._kernels import BlockCamera, flat, plane_terms, shared_plane_terms, view_projection_into
 from ._perspective import PACK_4X4, depth_row, perspective_entries
 from .conventions import ClipSpace, clip_space
 from .intrinsics import Intrinsics, pixel_centre_offset
@@ -123,13 +123,11 @@ def _view_projection_numpy(space: ClipSpace, arrays: list[Array], offset: float)
         if not (t.max() < math.inf and t.min() > -math.inf):  # two reductions (NaN fails); the check names the entry
             check_finite(np, t, "t")
         camera[2], camera[3] = camera[2] + offset, camera[3] + offset
-        given = [flat(v, batch) for v in (*camera, *depth)]
+        given = BlockCamera(*(flat(v, batch) for v in (*camera, *depth)))
         given_R = R
         R, t = flat(R, batch, (3, 3)), flat(t, batch, (3,))
         target = np.empty((count, 4, 4), dtype=dtype) if out is None else out
-        view_projection_into(
-            target, tuple(given[:7]), (given[7], given[8]), R, t, space, lambda: check_rotation(np, given_R)
-        )
+        view_projection_into(target, given, R, t, space, lambda: check_rotation(np, given_R))
         return target.reshape(*batch, 4, 4)
 
     # a kernel of some fifty operations: blocks of 12,288 cameras cut their per-block cost;
