@@ -89,10 +89,7 @@ def run(args: argparse.Namespace) -> int:
     import camcal
     from camcal.errors import CamcalError
 
-    size = tuple(args.image_size) if args.image_size else None
-    record = camcal.load(args.input, args.format_in, name=args.name, image_size=size)
-    if record.distortion is None:
-        output.warn(f"{args.input} has no lens distortion: the map is the identity of a plain pinhole render")
+    record = options.lens_record(args, "the map is the identity of a plain pinhole render")
     space = options.clip_space(args)
     if not args.output.lower().endswith((".npz", ".exr")):
         raise CamcalError(f"-o must name a .npz or .exr file; got {args.output!r}")

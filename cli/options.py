@@ -14,6 +14,8 @@ from camcal.conventions import API_PRESETS, DEPTH_RANGES, HANDEDNESS, NDC_Y
 from camcal.errors import CamcalError
 from camcal.intrinsics import PIXEL_CONVENTIONS
 
+from .output import warn
+
 CAMERA_FIELDS = ("fx", "fy", "cx", "cy", "width", "height")
 
 _DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
@@ -173,13 +175,12 @@ def camera_and_record(args: argparse.Namespace) -> tuple[camcal.Intrinsics, camc
     if getattr(args, "input", None) is not None:
         if given:
             raise CamcalError(f"--input and --{given[0]} exclude each other: take the camera from one place")
-        size = tuple(args.image_size) if args.image_size else None
         if args.pixel_convention != "opencv":
             raise CamcalError(
                 "--pixel-convention describes --cx/--cy; a file's camera is read in its own "
                 "format's convention and converted to OpenCV's"
             )
-        record = camcal.load(args.input, args.format_in, name=args.name, image_size=size)
+        record = load_record(args)
         return record.intrinsics, record
     missing = [f"--{name}" for name in CAMERA_FIELDS if getattr(args, name) is None]
     if missing:
@@ -194,6 +195,21 @@ def camera_and_record(args: argparse.Namespace) -> tuple[camcal.Intrinsics, camc
         skew=args.skew,
     )
     return K, None
+
+
+def load_record(args: argparse.Namespace) -> camcal.Camera:
+    """The one camera of ``--input``, read with ``--from``, ``--name`` and ``--image-size``."""
+    size = tuple(args.image_size) if args.image_size else None
+    return camcal.load(args.input, args.format_in, name=args.name, image_size=size)
+
+
+def lens_record(args: argparse.Namespace, without: str) -> camcal.Camera:
+    """:func:`load_record`, with a warning on stderr when the camera has no lens distortion
+    (none, or every coefficient zero); ``without`` says what the command makes of it."""
+    record = load_record(args)
+    if not record.is_distorted:
+        warn(f"{args.input} has no lens distortion: {without}")
+    return record
 
 
 def numbers(text: str, count: int, option: str) -> list[float]:

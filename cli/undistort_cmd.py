@@ -78,10 +78,7 @@ def run(args: argparse.Namespace) -> int:
     from camcal._staging import staged
     from camcal.errors import CamcalError
 
-    size = tuple(args.image_size) if args.image_size else None
-    record = camcal.load(args.input, args.format_in, name=args.name, image_size=size)
-    if record.distortion is None:
-        output.warn(f"{args.input} has no lens distortion: the new calibration has the same intrinsics")
+    record = options.lens_record(args, "the new calibration has the same intrinsics")
     try:
         new = camcal.undistort_camera(record, alpha=args.alpha, size=tuple(args.size) if args.size else None)
     except CamcalError as error:

@@ -83,3 +83,16 @@ def test_exr_of_a_cubemap_is_refused(files, capsys):
                  str(files / "s.exr")]) == 2
     assert "cubemap" in capsys.readouterr().err
     assert not (files / "s.exr").exists()
+
+
+def test_a_pinhole_camera_gets_the_identity_map_and_one_warning(files, capsys):
+    camcal.save(Camera(USB.intrinsics), files / "pinhole.yaml", "ros")
+    out = files / "map.npz"
+    assert main(["distort-map", str(files / "pinhole.yaml"), "--near", "0.1", "--far", "100", "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err == (f"camcal: warning: {files / 'pinhole.yaml'} has no lens distortion: "
+                   "the map is the identity of a plain pinhole render\n")
+    with np.load(out) as stored:  # each pixel steps one render pixel: a plain pinhole render's
+        steps_x, steps_y = np.diff(stored["map_x"], axis=1), np.diff(stored["map_y"], axis=0)
+    np.testing.assert_allclose(steps_x, 1.0, atol=1e-4)
+    np.testing.assert_allclose(steps_y, 1.0, atol=1e-4)

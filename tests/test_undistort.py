@@ -120,3 +120,15 @@ def test_cli_errors_are_one_line_and_write_nothing(tmp_path, capsys):
     assert main(["undistort", str(source), "-o", str(tmp_path / "missing" / "n.yaml"), "--maps", str(maps)]) == 2
     assert not maps.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ost.yaml"]
+
+
+def test_cli_warns_once_when_the_camera_has_no_lens_distortion(tmp_path, capsys):
+    """A pinhole file still converts (its intrinsics unchanged), with one warning on stderr
+    that says so; the same warning form as distort-map's."""
+    source = tmp_path / "pinhole.yaml"
+    camcal.save(Camera(PLUMB.intrinsics), source, "ros")
+    out = tmp_path / "new.yaml"
+    assert main(["undistort", str(source), "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err == f"camcal: warning: {source} has no lens distortion: the new calibration has the same intrinsics\n"
+    np.testing.assert_array_equal(camcal.load(out).intrinsics.matrix(), PLUMB.intrinsics.matrix())
