@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import math
 import operator
+import sys
 from collections.abc import Callable, Sequence
 from contextvars import ContextVar
 from typing import Any
@@ -41,6 +42,7 @@ __all__ = [
     "check_near_far",
     "check_number",
     "check_number_dtype",
+    "check_planes",
     "check_positive",
     "check_positive_scalar",
     "check_rank",
@@ -207,6 +209,29 @@ def check_near_far(xp: Any, near: Any, far: Any) -> None:
         "far",
         "be greater than near (an infinite far plane is far = inf)",
     )
+
+
+def check_planes(near: Any, far: Any) -> tuple[float, float]:
+    """One camera's near and far planes as Python floats: each one real number (Python,
+    numpy or a torch scalar; a boolean or a string is not one) with 0 < near < far <= inf
+    (:func:`check_near_far`). The rule of every function that takes one camera's planes.
+
+    >>> check_planes(0.1, np.inf)
+    (0.1, inf)
+    >>> check_planes(0.1, [5.0])
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: far must be one number; got far = [5.0]
+    """
+    planes = []
+    for name, value in (("near", near), ("far", far)):
+        array = np.asarray(value.detach().cpu() if hasattr(value, "detach") else value)
+        check_number_dtype(array.dtype, name, value)
+        if array.ndim != 0:
+            raise CamcalError(f"{name} must be one number; got {name} = {excerpt(value)}")
+        planes.append(float(array.reshape(())))
+    check_near_far(np, *planes)
+    return planes[0], planes[1]
 
 
 def check_scene_bounds(near: Any, far: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -547,9 +572,22 @@ def check_instance(value: object, kind: type | tuple[type, ...], name: str, *, o
     if isinstance(value, kind) or (optional and value is None):
         return
     kinds = kind if isinstance(kind, tuple) else (kind,)
-    names = [f"camcal.{k.__name__}" if k.__module__.startswith("camcal") else k.__name__ for k in kinds]
+    names = [_public_name(k) for k in kinds]
     wanted = " or ".join(f"{'an' if n[0] in 'aeiouAEIOU' else 'a'} {n}" for n in names)
     raise CamcalError(f"{name} must be {wanted}{' (or None)' if optional else ''}; got {type(value).__name__}")
+
+
+def _public_name(kind: type) -> str:
+    """A class by the name users import it under: ``camcal.Camera``,
+    ``camcal.render.ReferencePlane``; other classes by their own name (``float``)."""
+    parts = kind.__module__.split(".")
+    if parts[0] != "camcal":
+        return kind.__name__
+    for depth in range(1, len(parts) + 1):
+        module = sys.modules.get(".".join(parts[:depth]))
+        if module is not None and getattr(module, kind.__name__, None) is kind:
+            return f"{module.__name__}.{kind.__name__}"
+    return f"{kind.__module__}.{kind.__name__}"
 
 
 def check_intrinsics(K: object, name: str = "K") -> None:

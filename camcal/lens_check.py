@@ -10,7 +10,7 @@ model's own formula behind it, where cv2 is wrong). The residual field is the di
 the pixel's own coordinates. Metric depth read back through the warp is compared with the
 exact depth of the scene along each pixel's ray.
 
-The scene is camcal's reference plane (:func:`camcal.render.reference_scene` of the render
+The scene is camcal's reference plane (:meth:`camcal.render.ReferencePlane.scene` of the render
 camera) for a single pinhole render; a cubemap sees every direction, so it gets a box
 around the camera instead, its six walls at different distances inside (near, far).
 
@@ -369,9 +369,9 @@ def check_distorted_render(
         corners, triangles = _box_mesh(walls)
         planes = walls
     else:
-        from .render.scene import reference_scene
+        from .render.scene import reference_plane
 
-        scene = reference_scene(result.render_intrinsics, result.near, result.far, api=space)
+        scene = reference_plane(result.render_intrinsics, result.near, result.far).scene(api=space)
         corners, triangles = np.asarray(scene["attributes"]), np.asarray(scene["triangles"])
         planes = [_plane_of(corners)]
     images, depths = [], []
@@ -410,9 +410,9 @@ def check_distorted_render(
         depth_error = np.where(result.valid, np.abs(depth - expected) / np.abs(expected), np.nan)
     control_residual = None
     if control:
-        from .render.scene import reference_scene
+        from .render.scene import reference_plane
 
-        scene = reference_scene(camera.intrinsics, result.near, result.far, api=space)
+        scene = reference_plane(camera.intrinsics, result.near, result.far).scene(api=space)
         plain = np.asarray(
             projection_from_intrinsics(camera.intrinsics, result.near, result.far, pixel_convention="opencv", api=space)
         )

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._checks import check_choice, check_number, check_scalar
+from ._checks import check_choice, check_planes, check_scalar
 from .conventions import ClipSpace, clip_space
 from .depth import distance_from_depth_buffer
 from .errors import CamcalError
@@ -393,11 +393,10 @@ def distorted_render(
     True
     """
     lens = lens_from_camera(camera)
-    near, far = check_number(near, "near"), check_number(far, "far")
+    near, far = check_planes(near, far)
     oversample = check_scalar(oversample, "oversample", "be in (0, 16]", lambda v: 0 < v <= 16)
     space = clip_space(api)
-    # near, far checked before work
-    projection_from_intrinsics(camera.intrinsics, near, far, pixel_convention="opencv", api=space)
+    projection_from_intrinsics(camera.intrinsics, near, far, pixel_convention="opencv", api=space)  # K checked first
     rows, columns = np.mgrid[0 : lens.height, 0 : lens.width].astype(np.float64)
     rays, valid = rays_from_pixels(lens, np.stack([columns, rows], axis=-1))
     if not valid.any():

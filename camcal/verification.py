@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_integer, check_near_far, check_tolerance, excerpt
+from ._checks import check_integer, check_planes, check_tolerance
 from .conventions import ClipSpace, clip_space
 from .depth import ndc_depth_from_distance
 from .errors import CamcalError
@@ -69,20 +69,6 @@ class Verification:
         return asdict(self)
 
 
-def _plane(value: Any, name: str) -> float:
-    """A near or far distance as a Python float (one number: Python, numpy or torch)."""
-    array = as_float64(value) if not isinstance(value, bool) else None
-    if array is None or array.size != 1:
-        raise CamcalError(f"{name} must be one number; got {name} = {excerpt(value)}")
-    return float(array.reshape(()))
-
-
-def _check_planes(near: Any, far: Any) -> tuple[float, float]:
-    n, f = _plane(near, "near"), _plane(far, "far")
-    check_near_far(np, n, f)
-    return n, f
-
-
 def synthetic_points(
     K: Intrinsics, near: float, far: float, count: int = 1000, seed: int = 0, *, pixel_convention: str = "opencv"
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -97,7 +83,7 @@ def synthetic_points(
     ((12, 3), (12, 2), True)
     """
     cam = scalar_camera(K, pixel_convention=pixel_convention, purpose="verify")
-    near, far = _check_planes(near, far)
+    near, far = check_planes(near, far)
     count = check_integer(count, "count", 0, MAX_POINTS)
     rng = np.random.default_rng(check_integer(seed, "seed", 0, None))
     lo = cam.offset - 0.5
@@ -148,10 +134,10 @@ def verify(
     near: float,
     far: float,
     *,
-    pixel_convention: str = "opencv",
-    api: str | ClipSpace = "opengl",
     points: int = 1000,
     seed: int = 0,
+    pixel_convention: str = "opencv",
+    api: str | ClipSpace = "opengl",
     tolerance_px: float = 1e-6,
     tolerance_ndc_depth: float = 1e-9,
 ) -> Verification:
@@ -175,7 +161,7 @@ def verify(
     """
     space = clip_space(api)
     cam: ScalarCamera = scalar_camera(K, pixel_convention=pixel_convention, purpose="verify")
-    near, far = _check_planes(near, far)
+    near, far = check_planes(near, far)
     if math.isfinite(far) and (far - near) / far < MIN_DEPTH_SPAN:
         raise CamcalError(
             f"verify needs (far - near)/far >= {MIN_DEPTH_SPAN:g}: for nearer planes NDC depth is ill-conditioned "

@@ -22,17 +22,11 @@ __all__ = ["image_from_framebuffer", "ndc_from_pixel", "pixel_from_ndc"]
 
 
 def pixel_from_ndc(
-    ndc_x: Any,
-    ndc_y: Any,
-    width: Any,
-    height: Any,
-    *,
-    pixel_convention: str = "opencv",
-    api: str | ClipSpace = "opengl",
+    x: Any, y: Any, width: Any, height: Any, *, pixel_convention: str = "opencv", api: str | ClipSpace = "opengl"
 ) -> tuple[Array, Array]:
-    """Pixel coordinates ``(u, v)`` of NDC ``(ndc_x, ndc_y)``, broadcast.
+    """Pixel coordinates ``(u, v)`` of NDC ``(x, y)``, broadcast.
 
-    u = (x + 1) W/2 - 1/2 + o and v = (1 - y') H/2 - 1/2 + o, where y' = y_sign · ndc_y
+    u = (x + 1) W/2 - 1/2 + o and v = (1 - y') H/2 - 1/2 + o, where y' = y_sign · y
     (``ClipSpace.y_sign``: +1 for NDC y up, -1 for NDC y down) and o is the pixel convention's
     offset (0 OpenCV, 1/2 corner).
 
@@ -41,7 +35,7 @@ def pixel_from_ndc(
     """
     space = clip_space(api)
     offset = pixel_centre_offset(pixel_convention) - 0.5
-    _, (x, y, w, h) = coerce([ndc_x, ndc_y, width, height], ["ndc_x", "ndc_y", "width", "height"])
+    _, (x, y, w, h) = coerce([x, y, width, height], ["x", "y", "width", "height"])
     up = space.y_sign * y
     return as_python((x + 1) * w / 2 + offset), as_python((1 - up) * h / 2 + offset)
 

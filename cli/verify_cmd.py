@@ -17,16 +17,17 @@ from camcal.projection import projection_from_intrinsics
 from camcal.render import (
     BACKENDS,
     RendererCheck,
-    RendererUnavailable,
     backends_for,
     check_backend,
     check_renderer,
     matrix_error_field,
+    reference_plane,
 )
 from camcal.render.capabilities import depth_format_refusal
 from camcal.verification import MAX_POINTS, verify
 
 from . import options, output, progress
+from .backends import on_backends
 
 RENDERERS = (*BACKENDS, "all")
 DEFAULT_DEPTH_FORMAT = "float32"
@@ -166,31 +167,24 @@ def _run_renderers(
     args: argparse.Namespace, K: Any, space: Any, backends: list[str], skipped: dict[str, str]
 ) -> tuple[list[RendererCheck], list[tuple[str, Any, Any]]]:
     """The checks that ran, and with --plot one (label, right field, shifted field) row each."""
-    checks: list[RendererCheck] = []
     rows: list[tuple[str, Any, Any]] = []
     shifted = _shifted_matrix(args, K, space) if args.plot is not None else None
     if len(backends) > 1:
         steps = progress.progress(backends, total=len(backends), what="rasterizers", quiet=args.quiet, unit="backend")
     else:
         steps = iter(backends)
-    for backend in steps:
-        try:
-            with progress.status(f"starting the {backend} driver and drawing", quiet=args.quiet or len(backends) > 1):
-                check = _check(args, K, space, backend)
-                if shifted is not None:
-                    how = ", by convention" if check.by_convention else ""
-                    wrong = _check(args, K, space, backend, matrix=shifted)
-                    rows.append((f"{backend} ({check.renderer}{how})", check.pixel_error, wrong.pixel_error))
-            checks.append(check)
-        except RendererUnavailable as error:
-            if args.renderer != "all":
-                raise
-            skipped[backend] = str(error)
-    if not checks:
-        raise RendererUnavailable(
-            "no backend that can draw clip space " + space.name + " can start here: " + "; ".join(skipped.values())
-        )
-    return checks, rows
+
+    def one(backend: str) -> RendererCheck:
+        with progress.status(f"starting the {backend} driver and drawing", quiet=args.quiet or len(backends) > 1):
+            check = _check(args, K, space, backend)
+            if shifted is not None:
+                how = ", by convention" if check.by_convention else ""
+                wrong = _check(args, K, space, backend, matrix=shifted)
+                rows.append((f"{backend} ({check.renderer}{how})", check.pixel_error, wrong.pixel_error))
+        return check
+
+    nothing = f"no backend that can draw clip space {space.name}"
+    return on_backends(steps, one, every=args.renderer == "all", skipped=skipped, nothing=nothing), rows
 
 
 def _load_references(quiet: bool) -> None:
@@ -238,10 +232,9 @@ def run(args: argparse.Namespace) -> int:
         from .plot import plot_error_fields
 
         if not checks:
-            fields = [
-                matrix_error_field(K, args.near, args.far, api=space, pixel_convention=args.pixel_convention, matrix=m)
-                for m in (None, _shifted_matrix(args, K, space))
-            ]
+            plane = reference_plane(K, args.near, args.far, pixel_convention=args.pixel_convention)
+            own = projection_from_intrinsics(K, args.near, args.far, pixel_convention=args.pixel_convention, api=space)
+            fields = [matrix_error_field(plane, m, api=space) for m in (own, _shifted_matrix(args, K, space))]
             rows = [("matrix path (float64, no rasterizer)", fields[0], fields[1])]
         title = (
             f"camcal verify: fx={K.fx:g} fy={K.fy:g} cx={K.cx:g} cy={K.cy:g} {K.width}x{K.height}, "

@@ -40,9 +40,9 @@ def main() -> None:
     check = check_distorted_render(USB, 0.5, 50.0, backend="opengl", control=True)
     result = check.render
     from camcal.lens_check import _draw
-    from camcal.render.check import reference_scene
+    from camcal.render import reference_plane
 
-    scene = reference_scene(result.render_intrinsics, 0.5, 50.0, api=result.clip_space)
+    scene = reference_plane(result.render_intrinsics, 0.5, 50.0).scene(api=result.clip_space)
     width, height = result.render_size
     render, _ = _draw(result.projection, width, height, backend="opengl", space=result.clip_space,
                       positions=scene["positions"], triangles=scene["triangles"], attributes=scene["attributes"])

@@ -8,9 +8,9 @@ import pytest
 
 import camcal
 from camcal import _checks
-from camcal.adapters import centring_crop, unity
+from camcal.adapters import centring_crop, graphdeco, gsplat, open3d, threejs, unity
 from camcal.formats import Camera
-from camcal.render import reference_scene
+from camcal.render import check_renderer, reference_plane
 
 K = camcal.Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)
 P = camcal.projection_from_intrinsics(K, 0.1, 100.0)
@@ -156,11 +156,45 @@ def test_plot_depth_is_a_positive_finite_number(value, tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+ONE_CAMERA_PLANES = {  # a public function that takes one camera's near and far -> a call with them
+    "verify": lambda n, f: camcal.verify(K, n, f, points=10),
+    "reference_plane": lambda n, f: reference_plane(K, n, f),
+    "check_renderer": lambda n, f: check_renderer(K, n, f, backend="opengl"),
+    "distorted_render": lambda n, f: camcal.distorted_render(SMALL, n, f),
+    "graphdeco": lambda n, f: graphdeco(K, n, f),
+    "gsplat": lambda n, f: gsplat(K, n, f),
+    "open3d": lambda n, f: open3d(K, n, f),
+    "threejs": lambda n, f: threejs(K, n, f),
+    "unity": lambda n, f: unity(K, n, f),
+}
+
+
+@pytest.mark.parametrize("function", sorted(ONE_CAMERA_PLANES))
+@pytest.mark.parametrize(
+    ("near", "far", "message"),
+    [
+        (True, 5.0, "near must be a number; got True"),
+        (np.True_, 5.0, "near must be a number; got np.True_"),
+        (0.1, "5", "far must be a real number"),
+        (0.1, [5.0], r"far must be one number; got far = \[5.0\]"),
+        (np.array([0.1]), 5.0, r"near must be one number; got near = array\(\[0.1\]\)"),
+        (0.0, 5.0, "near must be positive"),
+        (0.5, 0.5, "far must be greater than near"),
+        (0.1, float("nan"), "far must be greater than near"),
+    ],
+)
+def test_one_cameras_planes_follow_one_rule(function, near, far, message):
+    """Every function that takes one camera's planes reads them by the same rule
+    (camcal._checks.check_planes): one real number each, 0 < near < far."""
+    with pytest.raises(camcal.CamcalError, match=f"^{message}"):
+        ONE_CAMERA_PLANES[function](near, far)
+
+
 SPARSE = camcal.SparsePoints(np.zeros((3, 3)), np.zeros((3, 3), np.uint8), np.zeros(3), np.arange(3))
 INTEGER_ARGUMENTS = {  # a public function's integer argument -> a call with that value
     "points": lambda v: camcal.verify(K, 0.1, 100.0, points=v),
     "seed": lambda v: camcal.synthetic_points(K, 0.1, 100.0, count=10, seed=v),
-    "subdivisions": lambda v: reference_scene(K, 0.1, 100.0, subdivisions=v),
+    "subdivisions": lambda v: reference_plane(K, 0.1, 100.0).scene(v),
     "unorm_bits": lambda v: camcal.distance_from_depth_buffer(np.zeros(4, np.uint32), 0.1, 100.0, unorm_bits=v),
     "count": lambda v: SPARSE.subsample(v),
     "n": lambda v: camcal.set_num_threads(v),

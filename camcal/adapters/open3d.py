@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import check_planes
 from ..formats import Camera
 from ..intrinsics import Intrinsics
 from ..projection import frustum_from_intrinsics
@@ -57,16 +58,18 @@ class Open3DCamera:
             "import numpy as np",
             f"{renderer}.setup_camera(np.array({K}), np.array({E}), {self.width}, {self.height})",
         ]
-        if self.frustum is not None:
-            lines += [
+        if self.frustum is None:  # a skewed camera has no frustum
+            return "\n".join(lines)
+        frustum = ", ".join(repr(float(v)) for v in self.frustum)
+        return "\n".join(
+            [
+                *lines,
                 "# or, the same camera from its frustum:",
                 "from open3d.visualization.rendering import Camera",
-                f"{renderer}.scene.camera.set_projection(Camera.Projection.Perspective, "
-                + ", ".join(repr(float(v)) for v in self.frustum)
-                + ")",
+                f"{renderer}.scene.camera.set_projection(Camera.Projection.Perspective, {frustum})",
                 f"{renderer}.scene.camera.look_at({self.center.tolist()}, {self.eye.tolist()}, {self.up.tolist()})",
             ]
-        return "\n".join(lines)
+        )
 
 
 def open3d(
@@ -80,6 +83,7 @@ def open3d(
     ([320.0, 240.0], (-0.064, 0.064))
     """
     K, R, t = single_camera(camera, rotation, translation, "an Open3D camera")
+    near, far = check_planes(near, far)
     extrinsic = world_to_camera(R, t)
     R, t = extrinsic[:3, :3], extrinsic[:3, 3]
     intrinsic = np.asarray(K.matrix(), dtype=np.float64).copy()

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import check_choice
+from .._checks import check_choice, check_planes
 from ..conventions import clip_space
 from ..errors import CamcalError
 from ..formats import Camera
@@ -85,11 +85,11 @@ def graphdeco(
     (65.238486, 0.0, 1.0)
     """
     K, R, t = single_camera(camera, rotation, translation, "graphdeco's rasterizer")
+    near, far = check_planes(near, far)
     width, height = int(K.width), int(K.height)
     P_vulkan = np.asarray(
         projection_from_intrinsics(K, near, far, pixel_convention="opencv", api=clip_space("vulkan")), dtype=np.float64
     )
-    near, far = float(near), float(far)  # valid: projection_from_intrinsics checked them
     projection = (P_vulkan @ _EYE_FROM_OPENCV).T  # graphdeco's row-vector layouts: transposed
     world_view = world_to_camera(R, t).T
     fovx = 2 * math.atan(width / (2 * float(K.fx)))
@@ -140,10 +140,11 @@ def gsplat(
     [320.0, 240.0]
     """
     K, R, t = single_camera(camera, rotation, translation, "gsplat's rasterizer")
+    near, far = check_planes(near, far)
     Ks = np.asarray(K.matrix(), dtype=np.float64).copy()
     Ks[0, 2] += 0.5
     Ks[1, 2] += 0.5
-    return GsplatCamera(world_to_camera(R, t), Ks, int(K.width), int(K.height), float(near), float(far))
+    return GsplatCamera(world_to_camera(R, t), Ks, int(K.width), int(K.height), near, far)
 
 
 @dataclass(frozen=True)

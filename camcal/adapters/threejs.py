@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import check_planes
 from ..formats import Camera
 from ..intrinsics import Intrinsics
 from ..layout import flatten_matrix
@@ -30,8 +31,14 @@ from ._camera import single_camera
 __all__ = ["ThreeJSCamera", "threejs"]
 
 
-def _array(values: np.ndarray) -> str:
-    return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+def _array(values: list[float]) -> str:
+    """A JavaScript array literal of ``values``, each as its shortest round-trip repr."""
+    return "[" + ", ".join(repr(v) for v in values) + "]"
+
+
+def _elements(matrix: np.ndarray) -> list[float]:
+    """``matrix`` in the order of three.js's ``Matrix4.elements`` (column-major)."""
+    return [float(v) for v in flatten_matrix(matrix, layout="column_major")]
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,40 +54,38 @@ class ThreeJSCamera:
     projection_matrix: np.ndarray
     matrix_world: np.ndarray | None
 
-    @property
-    def projection_elements(self) -> list[float]:
-        """``camera.projectionMatrix.elements`` (column-major)."""
-        return [float(v) for v in flatten_matrix(self.projection_matrix, layout="column_major")]
-
-    @property
-    def projection_inverse_elements(self) -> list[float]:
-        """``camera.projectionMatrixInverse.elements`` (column-major)."""
-        return [float(v) for v in flatten_matrix(np.linalg.inv(self.projection_matrix), layout="column_major")]
-
-    @property
-    def matrix_world_elements(self) -> list[float] | None:
-        """``camera.matrixWorld.elements`` (column-major), or None without a pose."""
-        if self.matrix_world is None:
-            return None
-        return [float(v) for v in flatten_matrix(self.matrix_world, layout="column_major")]
-
     def snippet(self, variable: str = "camera") -> str:
         """JavaScript that sets ``variable`` (a ``THREE.Camera`` or ``THREE.PerspectiveCamera``)."""
         lines = [
             "// camcal: OpenCV intrinsics -> three.js WebGLRenderer (OpenGL clip space; matrices column-major).",
             "// Render at the calibration's aspect ratio; do not call updateProjectionMatrix() afterwards.",
-            f"{variable}.projectionMatrix.fromArray({_array(np.array(self.projection_elements))});",
-            f"{variable}.projectionMatrixInverse.fromArray({_array(np.array(self.projection_inverse_elements))});",
+            f"{variable}.projectionMatrix.fromArray({_array(self.projection_elements)});",
+            f"{variable}.projectionMatrixInverse.fromArray({_array(self.projection_inverse_elements)});",
         ]
         if self.matrix_world is not None:
             lines += [
                 "// camera-to-world, OpenGL camera axes (x right, y up, looking down -z)",
                 f"{variable}.matrixAutoUpdate = false;",
-                f"{variable}.matrix.fromArray({_array(np.array(self.matrix_world_elements))});",
+                f"{variable}.matrix.fromArray({_array(_elements(self.matrix_world))});",
                 f"{variable}.matrix.decompose({variable}.position, {variable}.quaternion, {variable}.scale);",
                 f"{variable}.updateMatrixWorld(true);  // sets matrixWorld and matrixWorldInverse",
             ]
         return "\n".join(lines)
+
+    @property
+    def projection_elements(self) -> list[float]:
+        """``camera.projectionMatrix.elements`` (column-major)."""
+        return _elements(self.projection_matrix)
+
+    @property
+    def projection_inverse_elements(self) -> list[float]:
+        """``camera.projectionMatrixInverse.elements`` (column-major)."""
+        return _elements(np.linalg.inv(self.projection_matrix))
+
+    @property
+    def matrix_world_elements(self) -> list[float] | None:
+        """``camera.matrixWorld.elements`` (column-major), or None without a pose."""
+        return None if self.matrix_world is None else _elements(self.matrix_world)
 
 
 def threejs(
@@ -98,6 +103,7 @@ def threejs(
     ([1.5625, 0.0], -1.0)
     """
     K, R, t = single_camera(camera, rotation, translation, "a three.js camera")
+    near, far = check_planes(near, far)
     P = np.asarray(projection_from_intrinsics(K, near, far, pixel_convention="opencv", api="opengl"), dtype=np.float64)
     world = (
         None

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import check_positive_scalar
+from .._checks import check_planes, check_positive_scalar
 from ..formats import Camera
 from ..intrinsics import Intrinsics
 from ..poses import view_from_extrinsics
@@ -124,6 +124,7 @@ def unity(
     """
     sensor_width = check_positive_scalar(sensor_width, "sensor_width", "be a positive finite number of millimetres")
     K, R, t = single_camera(camera, rotation, translation, "a Unity camera")
+    near, far = check_planes(near, far)
     width, height = float(K.width), float(K.height)
     P = np.asarray(projection_from_intrinsics(K, near, far, pixel_convention="opencv", api="opengl"), dtype=np.float64)
     focal = sensor = shift = None
@@ -140,4 +141,4 @@ def unity(
         quaternion = np.asarray(quaternion_from_rotation(_Z_FLIP @ axes, scalar_first=False), dtype=np.float64)
         flip4 = np.diag([1.0, 1.0, -1.0, 1.0])
         view = np.asarray(view_from_extrinsics(R, t, api="opengl"), dtype=np.float64) @ flip4
-    return UnityCamera(focal, sensor, shift, "None", float(near), float(far), P, position, quaternion, view)
+    return UnityCamera(focal, sensor, shift, "None", near, far, P, position, quaternion, view)

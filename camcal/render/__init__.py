@@ -14,7 +14,7 @@ top-left corner, in every backend.
 Modules, one concern each:
 
 - :mod:`camcal.render.scene`: the reference scene, a plane filling the view whose vertices
-  carry their OpenCV camera-frame points (:func:`reference_scene`, :func:`reference_plane`);
+  carry their OpenCV camera-frame points (:func:`reference_plane`, :meth:`ReferencePlane.scene`);
 - :mod:`camcal.render.capabilities`: which backend draws which clip space and attaches
   which depth format (:func:`backends_for`, :func:`check_backend`);
 - :mod:`camcal.render.tolerances`: how close a rasterizer must come, and why;
@@ -40,7 +40,7 @@ from ..errors import CamcalError
 from ._common import BACKENDS, Renderer, RendererUnavailable, RenderJob, RenderResult, ensure_runtime_dir
 from .capabilities import backends_for, check_backend, check_depth_format
 from .check import RendererCheck, check_renderer, matrix_error_field
-from .scene import ReferencePlane, Scene, reference_plane, reference_scene
+from .scene import ReferencePlane, Scene, reference_plane
 
 __all__ = [
     "BACKENDS",
@@ -57,7 +57,6 @@ __all__ = [
     "probe_backend",
     "rasterize",
     "reference_plane",
-    "reference_scene",
 ]
 
 _renderers: dict[str, Renderer] = {}
@@ -191,7 +190,7 @@ def rasterize(
         width, height: image size in pixels, 1 to 16384.
         backend: ``"opengl"``, ``"webgpu"`` or ``"vulkan"``.
         api: the clip space, a preset name (``"vulkan"``) or a :class:`~camcal.ClipSpace`.
-        positions: (N, 3) eye-space vertex positions (e.g. :func:`reference_scene`).
+        positions: (N, 3) eye-space vertex positions (e.g. :meth:`ReferencePlane.scene`).
         triangles: (M, 3) integer vertex indices into ``positions``.
         attributes: (N, 3) per-vertex values to interpolate, e.g. camera-frame points.
         depth_format: the depth buffer's storage, one of :data:`camcal.DEPTH_FORMATS`:
@@ -213,7 +212,7 @@ def rasterize(
     >>> K = camcal.Intrinsics(50.0, 50.0, 15.5, 11.5, 32, 24)
     >>> P = camcal.projection_from_intrinsics(K, 0.1, 100.0, api="vulkan")
     >>> result = rasterize(P, 32, 24, backend="vulkan", api="vulkan",
-    ...                    **reference_scene(K, 0.1, 100.0, api="vulkan"))  # doctest: +SKIP
+    ...                    **reference_plane(K, 0.1, 100.0).scene(api="vulkan"))  # doctest: +SKIP
     >>> result.attributes.shape, bool(result.covered.all())  # doctest: +SKIP
     ((24, 32, 3), True)
     """

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import check_choice
+from .._checks import check_choice, check_instance, check_planes
 from ..conventions import API_PRESETS, ClipSpace, clip_space
 from ..intrinsics import Intrinsics
 from ..projection import projection_from_intrinsics
@@ -91,17 +91,6 @@ class RendererCheck:
         return out
 
 
-def _plane_and_matrix(
-    K: Intrinsics, near: float, far: float, space: ClipSpace, pixel_convention: str, matrix: Any
-) -> tuple[ReferencePlane, np.ndarray]:
-    """The reference plane of ``K`` and the (4, 4) float64 matrix checked: ``matrix``, or
-    camcal's own when None."""
-    plane = reference_plane(K, near, far, pixel_convention=pixel_convention)
-    if matrix is None:
-        matrix = projection_from_intrinsics(K, near, far, pixel_convention=pixel_convention, api=space)
-    return plane, as_float64(matrix)
-
-
 def _worst(values: np.ndarray, covered: np.ndarray) -> float:
     """The largest of ``values`` over the covered pixels (NaN counts as infinite)."""
     picked = np.nan_to_num(values[covered], nan=np.inf)
@@ -137,8 +126,8 @@ def check_renderer(
     near: float,
     far: float,
     *,
-    api: str | ClipSpace = "opengl",
     backend: str,
+    api: str | ClipSpace = "opengl",
     pixel_convention: str = "opencv",
     depth_format: str = "float32",
     matrix: Any = None,
@@ -151,9 +140,9 @@ def check_renderer(
     Args:
         K: one camera; width and height whole numbers (the image that is rendered).
         near, far: positive distances, 0 < near < far <= inf.
+        backend: ``"opengl"``, ``"vulkan"`` or ``"webgpu"`` (:func:`~camcal.render.backends_for`).
         api: preset name or :class:`~camcal.ClipSpace`. A preset run on another API's
             backend (direct3d or metal on webgpu, vulkan on opengl) is *by convention*.
-        backend: ``"opengl"``, ``"vulkan"`` or ``"webgpu"`` (:func:`~camcal.render.backends_for`).
         pixel_convention: of ``K``'s principal point and of the pixel coordinates compared.
         depth_format: the depth buffer, one of :data:`camcal.DEPTH_FORMATS` (``"unorm16"``,
             ``"unorm24"``, ``"float32"``); the default ``"float32"`` every backend attaches,
@@ -188,8 +177,11 @@ def check_renderer(
     )
     backend = check_backend(backend, api)
     depth_format = check_depth_format(backend, depth_format)
-    near, far = float(near), float(far)
-    plane, matrix = _plane_and_matrix(K, near, far, space, pixel_convention, matrix)
+    near, far = check_planes(near, far)
+    plane = reference_plane(K, near, far, pixel_convention=pixel_convention)
+    if matrix is None:
+        matrix = projection_from_intrinsics(K, near, far, pixel_convention=pixel_convention, api=space)
+    matrix = as_float64(matrix)
     cam = plane.cam
     result = rasterize(
         matrix, cam.width, cam.height, backend=backend, api=space, depth_format=depth_format, **plane.scene(api=space)
@@ -232,30 +224,25 @@ def check_renderer(
     )
 
 
-def matrix_error_field(
-    K: Intrinsics,
-    near: float,
-    far: float,
-    *,
-    api: str | ClipSpace = "opengl",
-    pixel_convention: str = "opencv",
-    matrix: Any = None,
-) -> np.ndarray:
-    """(H, W) pixel error of the matrix path in float64, without a rasterizer.
+def matrix_error_field(plane: ReferencePlane, matrix: Any, *, api: str | ClipSpace = "opengl") -> np.ndarray:
+    """(H, W) pixel error of the (4, 4) ``matrix`` of clip space ``api`` on the matrix path,
+    in float64, without a rasterizer.
 
-    For each pixel centre, the reference plane's point on that pixel's ray goes through
-    :func:`camcal.reference.matrix_projection` (clip = P @ [X_eye, 1], NDC = clip / w, the
-    viewport transform); the field is the distance, in pixels, to the pixel it came from.
-    ``matrix`` as in :func:`check_renderer` (default camcal's). Rounding only (about
-    1e-13 px) for camcal's matrix; 0.71 px everywhere for one half a pixel off.
+    For each pixel centre of ``plane``'s camera, the plane's point on that pixel's ray goes
+    through :func:`camcal.reference.matrix_projection` (clip = P @ [X_eye, 1], NDC = clip / w,
+    the viewport transform, in the plane's pixel convention); the field is the distance, in
+    pixels, to the pixel it came from. Rounding only (about 1e-13 px) for camcal's matrix;
+    0.71 px everywhere for one half a pixel off.
 
     >>> K = Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)
-    >>> bool(matrix_error_field(K, 0.1, 100.0).max() < 1e-9)
+    >>> P = projection_from_intrinsics(K, 0.1, 100.0)
+    >>> bool(matrix_error_field(reference_plane(K, 0.1, 100.0), P).max() < 1e-9)
     True
     """
+    check_instance(plane, ReferencePlane, "plane")
     space = clip_space(api)
-    plane, matrix = _plane_and_matrix(K, near, far, space, pixel_convention, matrix)
     cam = plane.cam
     u, v = cam.pixel_grid()
-    pixels = matrix_projection(matrix, plane.points(u, v), cam, api=space).pixels.reshape(cam.height, cam.width, 2)
+    projected = matrix_projection(as_float64(matrix), plane.points(u, v), cam, api=space)
+    pixels = projected.pixels.reshape(cam.height, cam.width, 2)
     return np.hypot(pixels[..., 0] - u, pixels[..., 1] - v)

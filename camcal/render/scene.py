@@ -19,13 +19,13 @@ from typing import Any, TypedDict
 
 import numpy as np
 
-from .._checks import check_integer, check_near_far
+from .._checks import check_integer, check_near_far, check_planes
 from ..conventions import ClipSpace, clip_space
 from ..intrinsics import Intrinsics
 from ..poses import eye_from_opencv
 from ..reference import ScalarCamera, camera_points, scalar_camera
 
-__all__ = ["SCENE_MARGIN_PX", "ReferencePlane", "Scene", "reference_plane", "reference_scene", "scene_depths"]
+__all__ = ["SCENE_MARGIN_PX", "ReferencePlane", "Scene", "reference_plane", "scene_depths"]
 
 SCENE_MARGIN_PX = 16.0
 """How far past every image border the reference plane reaches, in pixels."""
@@ -62,7 +62,7 @@ class ReferencePlane:
 
     def __init__(self, cam: ScalarCamera, near: float, far: float):
         self.cam = cam
-        self.near, self.far = float(near), float(far)
+        self.near, self.far = check_planes(near, far)
         nearest, farthest = scene_depths(self.near, self.far)
         self.q_far, self.q_near = 1.0 / farthest, 1.0 / nearest
         m, lo = SCENE_MARGIN_PX, cam.offset - 0.5
@@ -100,8 +100,15 @@ class ReferencePlane:
 
     def scene(self, subdivisions: int = 1, *, api: str | ClipSpace = "opengl") -> Scene:
         """:meth:`mesh` as :func:`camcal.render.rasterize` keyword arguments: ``positions``
-        in the eye frame of ``api``'s clip space, ``triangles``, ``attributes`` the OpenCV
-        points (:func:`reference_scene`)."""
+        (N, 3) in the eye frame of ``api``'s clip space, ``triangles`` (M, 3), ``attributes``
+        (N, 3) the OpenCV camera-frame points. A plane interpolates the same at any
+        subdivision; a finer mesh serves a caller that moves its vertices.
+
+        >>> from camcal import Intrinsics
+        >>> scene = reference_plane(Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480), 0.1, 1000.0).scene()
+        >>> scene["positions"].shape, scene["triangles"].shape, bool((scene["attributes"][:, 2] > 0.1).all())
+        ((4, 3), (2, 3), True)
+        """
         opencv, triangles = self.mesh(subdivisions)
         eye = opencv * np.asarray(eye_from_opencv(api=clip_space(api)))
         return Scene(positions=eye, triangles=triangles, attributes=opencv)
@@ -115,30 +122,4 @@ def reference_plane(K: Intrinsics, near: float, far: float, *, pixel_convention:
     >>> plane.points(u, v).shape
     (480, 640, 3)
     """
-    return ReferencePlane(
-        scalar_camera(K, pixel_convention=pixel_convention, purpose="the reference scene"), float(near), float(far)
-    )
-
-
-def reference_scene(
-    K: Intrinsics,
-    near: float,
-    far: float,
-    *,
-    api: str | ClipSpace = "opengl",
-    pixel_convention: str = "opencv",
-    subdivisions: int = 1,
-) -> Scene:
-    """The reference plane as :func:`camcal.render.rasterize` keyword arguments.
-
-    ``positions`` (N, 3) in the eye frame of ``api``'s clip space, ``triangles`` (M, 3),
-    ``attributes`` (N, 3) the OpenCV camera-frame points (N = (subdivisions + 1)²,
-    M = 2 · subdivisions²; :meth:`ReferencePlane.mesh`). A plane interpolates the same
-    at any subdivision; a finer mesh serves a caller that moves its vertices.
-
-    >>> K = Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)
-    >>> scene = reference_scene(K, 0.1, 1000.0)
-    >>> scene["positions"].shape, scene["triangles"].shape, bool((scene["attributes"][:, 2] > 0.1).all())
-    ((4, 3), (2, 3), True)
-    """
-    return reference_plane(K, near, far, pixel_convention=pixel_convention).scene(subdivisions, api=api)
+    return ReferencePlane(scalar_camera(K, pixel_convention=pixel_convention, purpose="the reference scene"), near, far)

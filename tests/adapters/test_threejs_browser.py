@@ -24,7 +24,7 @@ import pytest
 
 import camcal
 from camcal.adapters import threejs
-from camcal.render import reference_scene
+from camcal.render import reference_plane
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 THREE = Path(os.environ.get("CAMCAL_THREEJS", "/nonexistent"))
@@ -106,10 +106,10 @@ pytestmark = pytest.mark.skipif(not available() and os.environ.get("CI") != "tru
 
 
 def plane_mesh(K: camcal.Intrinsics, R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """camcal's reference plane (camcal.render.reference_scene: 16 px past every image
+    """camcal's reference plane (camcal.render.reference_plane: 16 px past every image
     border, at depths inside near..far), in world coordinates. Its corners sit on whole window
     coordinates, so the rasterizer's sub-pixel snapping of vertices moves nothing."""
-    scene = reference_scene(K, NEAR, FAR, api="opengl")
+    scene = reference_plane(K, NEAR, FAR).scene(api="opengl")
     corners = np.asarray(scene["attributes"], dtype=np.float64)  # OpenCV camera frame
     return (corners - t) @ R, np.asarray(scene["triangles"])
 

@@ -197,18 +197,24 @@ def test_invalid_cameras_are_refused():
 
 
 def test_matrix_path_field_without_a_rasterizer():
+    """camcal's matrix lands every pixel of the reference plane on itself (rounding only); one
+    whose principal point is half a pixel off in x and y lands every pixel 0.5·√2 px away."""
     K = CAMERAS["skew-160x120"]
-    assert matrix_error_field(K, NEAR, 100.0, api="direct3d").max() < 1e-9
+    plane = render.reference_plane(K, NEAR, 100.0)
+    own = camcal.projection_from_intrinsics(K, NEAR, 100.0, api="direct3d")
+    assert matrix_error_field(plane, own, api="direct3d").max() < 1e-9
     shifted = camcal.projection_from_intrinsics(replace(K, cx=K.cx + 0.5, cy=K.cy + 0.5), NEAR, 100.0,
                                                 api="direct3d")
-    field = matrix_error_field(K, NEAR, 100.0, api="direct3d", matrix=shifted)
+    field = matrix_error_field(plane, shifted, api="direct3d")
     np.testing.assert_allclose(field, 0.5 * np.sqrt(2), rtol=1e-9)
+    with pytest.raises(CamcalError, match="plane must be a camcal.render.ReferencePlane"):
+        matrix_error_field(K, own)
 
 
 def test_reference_scene_lies_between_near_and_far_in_the_eye_frame():
     K = CAMERAS["tall-48x240"]
     for api, forward in (("opengl", -1.0), ("direct3d", 1.0)):
-        scene = render.reference_scene(K, NEAR, 100.0, api=api)
+        scene = render.reference_plane(K, NEAR, 100.0).scene(api=api)
         opencv = scene["attributes"]
         assert ((opencv[:, 2] > NEAR) & (opencv[:, 2] < 100.0)).all()
         np.testing.assert_array_equal(scene["positions"], opencv * [1.0, -1.0, forward])
@@ -323,16 +329,16 @@ def test_a_finer_mesh_of_the_reference_scene_draws_the_same_plane():
     require_backend("opengl")
     K = CAMERAS["skew-160x120"]
     space = camcal.clip_space("opengl")
-    scene = render.reference_scene(K, NEAR, 100.0, api=space, subdivisions=8)
+    plane = render.reference_plane(K, NEAR, 100.0)
+    scene = plane.scene(8, api=space)
     assert scene["positions"].shape == (81, 3)
     assert scene["triangles"].shape == (128, 3)
     P = camcal.projection_from_intrinsics(K, NEAR, 100.0, api=space)
     result = render.rasterize(P, K.width, K.height, backend="opengl", api=space, **scene)
-    plane = render.reference_plane(K, NEAR, 100.0)
     u, v = plane.cam.pixel_grid()
     np.testing.assert_allclose(result.attributes, plane.points(u, v), rtol=2e-5, atol=1e-6)
     with pytest.raises(CamcalError, match=r"subdivisions must be an integer in \[1, 1024\]; got subdivisions = 0"):
-        render.reference_scene(K, NEAR, 100.0, subdivisions=0)
+        plane.scene(0)
 
 
 @pytest.mark.parametrize("origin", ["bottom_left", "top_left"])
