@@ -72,19 +72,22 @@ _BLOCK: ContextVar[tuple[int, tuple[int, ...], int] | None] = ContextVar("camcal
 
 
 def excerpt(value: object, limit: int = 60) -> str:
-    """``repr(value)``, shortened to about ``limit`` characters with its length noted.
+    """``repr(value)`` on one line (an array's line breaks and padding folded into single
+    spaces), shortened to about ``limit`` characters with its length noted.
 
     Use it for every value a message quotes, so a 1 MB token gives a short message.
 
     >>> excerpt("x" * 1000, 20)
     "'xxxxxx…xxxxxx' (1000 characters)"
-    >>> excerpt(1.5), excerpt(10**5000)
-    ('1.5', 'an integer of 16610 bits')
+    >>> excerpt(1.5), excerpt(10**5000), excerpt(np.eye(2))
+    ('1.5', 'an integer of 16610 bits', 'array([[1., 0.], [0., 1.]])')
     """
     try:
         text = repr(value)
     except ValueError:  # an int past Python's digit limit for str()
         return f"an integer of {value.bit_length()} bits" if isinstance(value, int) else type(value).__name__
+    if not isinstance(value, str):
+        text = " ".join(text.split())
     if len(text) <= limit:
         return text
     half = max(1, (limit - 6) // 2)
@@ -391,19 +394,21 @@ def check_number_dtype(dtype: Any, name: str, value: object) -> None:
     camcal.errors.CamcalError: fx must be a number; got True (a boolean is not a number)
     """
     if str(dtype) in ("bool", "torch.bool"):
-        raise CamcalError(f"{name} must be a number; got {value!r} (a boolean is not a number)")
+        raise CamcalError(f"{name} must be a number; got {excerpt(value)} (a boolean is not a number)")
     if str(dtype).startswith("torch."):  # a torch dtype: real unless complex
         real = not dtype.is_complex
     else:
         real = np.issubdtype(dtype, np.integer) or np.issubdtype(dtype, np.floating)
     if not real:
-        raise CamcalError(f"{name} must be a real number or an array of real numbers; got {value!r}")
+        raise CamcalError(f"{name} must be a real number or an array of real numbers; got {excerpt(value)}")
 
 
-def check_shape(array: Any, tail: tuple[int | None, ...], name: str, *, batched: bool = True) -> None:
+def check_shape(
+    array: Any, tail: tuple[int | None, ...] | list[tuple[int | None, ...]], name: str, *, batched: bool = True
+) -> None:
     """``array`` has shape ``(*, *tail)`` (exactly ``tail`` when not ``batched``), else a
     :class:`CamcalError` quoting the shape received. A ``None`` in ``tail`` is an axis of any
-    length (spelled ``N``).
+    length (spelled ``N``); a list of tails is the shapes that are accepted, in order.
 
     >>> check_shape(np.zeros((2, 3)), (4, 4), "P")
     Traceback (most recent call last):
@@ -413,20 +418,30 @@ def check_shape(array: Any, tail: tuple[int | None, ...], name: str, *, batched:
     Traceback (most recent call last):
     ...
     camcal.errors.CamcalError: positions must have shape (N, 3); got shape (5, 2)
+    >>> check_shape(np.zeros((2, 4, 3)), [(None, 4, 4), (None, 3, 3)], "matrices", batched=False)
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: matrices must have shape (N, 4, 4) or (N, 3, 3); got shape (2, 4, 3)
     """
     shape = tuple(array.shape)
+    tails = tail if isinstance(tail, list) else [tail]
 
-    def fits(axes: tuple[int, ...]) -> bool:
-        return len(axes) == len(tail) and all(want is None or got == want for got, want in zip(axes, tail, strict=True))
+    def fits(axes: tuple[int, ...], want: tuple[int | None, ...]) -> bool:
+        return len(axes) == len(want) and all(w is None or got == w for got, w in zip(axes, want, strict=True))
 
-    if batched and len(shape) >= len(tail) and fits(shape[len(shape) - len(tail) :]):
-        return
-    if not batched and fits(shape):
-        return
-    wanted = ", ".join((*("*" if batched else ()), *("N" if n is None else str(n) for n in tail)))
-    if len(tail) == 1 and not batched:
-        wanted += ","
-    raise _wrong_shape(name, f"({wanted})", shape)
+    for want in tails:
+        if batched and len(shape) >= len(want) and fits(shape[len(shape) - len(want) :], want):
+            return
+        if not batched and fits(shape, want):
+            return
+
+    def spelled(want: tuple[int | None, ...]) -> str:
+        axes = ", ".join((*("*" if batched else ()), *("N" if n is None else str(n) for n in want)))
+        return f"({axes},)" if len(want) == 1 and not batched else f"({axes})"
+
+    names = [spelled(want) for want in tails]
+    wanted = names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
+    raise _wrong_shape(name, wanted, shape)
 
 
 def check_rank(array: object, minimum: int, name: str, shape: str) -> None:

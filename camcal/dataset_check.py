@@ -64,7 +64,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_finite, check_shape
+from ._checks import check_finite, check_number_dtype, check_shape
 from .errors import CamcalError
 from .formats._record import Camera, camera_records
 from .intrinsics import Intrinsics, convert_pixel_convention
@@ -938,9 +938,10 @@ def check_pose_matrices(matrices: Any, names: Sequence[str] | None = None) -> li
     >>> [f.summary.split(":")[0] for f in check_pose_matrices(np.concatenate([np.eye(4)[None], flipped]))]
     ['1 pose matrix is mirrored (det = -1)']
     """
-    A = np.asarray(matrices, dtype=np.float64)
-    if A.ndim != 3 or A.shape[1] not in (3, 4) or A.shape[2] not in (3, 4) or not len(A):
-        raise CamcalError(f"matrices must have shape (N, 4, 4), (N, 3, 4) or (N, 3, 3); got shape {A.shape}")
+    given = np.asarray(matrices)
+    check_number_dtype(given.dtype, "matrices", matrices)
+    check_shape(given, [(None, 4, 4), (None, 3, 4), (None, 3, 3)], "matrices", batched=False)
+    A = given.astype(np.float64)
     check_finite(np, A, "matrices")
     A = A[:, :3, :3]
     labels = list(names) if names is not None else [f"#{k}" for k in range(len(A))]

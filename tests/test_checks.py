@@ -251,3 +251,29 @@ def test_choices_follow_one_rule(name, value):
     assert len(str(caught.value)) < 300
     if accepted is not None:
         call(accepted)
+
+
+@pytest.mark.parametrize(
+    ("matrices", "message"),
+    [
+        ("abc", r"matrices must be a real number or an array of real numbers; got 'abc'"),
+        (np.ones((1, 4, 4), bool), r"matrices must be a number; got array\(\[\[\[ True, True, .*\(a boolean is not"),
+        (np.zeros((2, 4, 3)), r"matrices must have shape \(N, 4, 4\), \(N, 3, 4\) or \(N, 3, 3\); got shape \(2, 4, 3\)"),
+        (np.eye(4), r"matrices must have shape .*; got shape \(4, 4\)"),
+        (np.full((1, 3, 3), np.nan), r"matrices must be finite; got matrices\[0, 0, 0\] = nan"),
+    ],
+)
+def test_pose_matrices_follow_the_shape_and_number_rules(matrices, message):
+    """check_pose_matrices takes (N, 4, 4), (N, 3, 4) or (N, 3, 3) real numbers: text was a
+    ValueError, booleans and (N, 4, 3) were read as matrices."""
+    from camcal.dataset_check import check_pose_matrices
+
+    with pytest.raises(camcal.CamcalError, match=f"^{message}"):
+        check_pose_matrices(matrices)
+
+
+def test_a_quoted_array_stays_on_one_line():
+    with pytest.raises(camcal.CamcalError) as caught:
+        camcal.Intrinsics(np.eye(3, dtype=bool), 500.0, 319.5, 239.5, 640, 480)
+    assert "\n" not in str(caught.value)
+    assert str(caught.value).startswith("fx must be a number; got array([[ True, False, False…se], [False, False, True]])")
