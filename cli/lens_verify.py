@@ -42,7 +42,7 @@ def run(args: argparse.Namespace, record: Any, space: Any) -> int:
     from camcal.lens_check import check_distorted_render
     from camcal.render import BACKENDS, backends_for, check_backend
 
-    chosen = list(backends_for(space)) if args.renderer == "all" else [check_backend(args.renderer, space)]
+    chosen = list(backends_for(space)) if args.renderer == "all" else [check_backend(args.renderer, api=space)]
     skipped: dict[str, str] = {}
     checks = on_backends(
         [b for b in chosen if b in BACKENDS],

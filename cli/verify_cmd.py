@@ -127,7 +127,7 @@ def _backends(args: argparse.Namespace, space: Any) -> tuple[list[str], dict[str
     cannot draw the clip space or attach the depth format is refused."""
     depth_format = args.depth_format or DEFAULT_DEPTH_FORMAT
     if args.renderer != "all":
-        backend = check_backend(args.renderer, space)
+        backend = check_backend(args.renderer, api=space)
         refusal = depth_format_refusal(backend, depth_format)
         if refusal is not None:
             raise CamcalError(f"--depth-format {depth_format}: {refusal}")

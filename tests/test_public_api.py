@@ -13,6 +13,9 @@ from pathlib import Path
 import pytest
 
 import camcal
+import camcal.adapters
+import camcal.formats
+import camcal.render
 
 LISTING = Path(__file__).with_name("public_api.txt")
 MODULES = ("camcal", "camcal.formats", "camcal.render")
@@ -88,13 +91,15 @@ def test_every_public_function_has_a_docstring_with_an_example_and_types():
 
 CONVENTION_SWITCHES = {"pixel_convention", "api", "layout", "depth_range", "convention", "source", "target"}
 # the convention is the function's subject, not a switch: clip_space("vulkan"),
-# pixel_centre_offset("corner"), ClipSpace's own fields
-SUBJECT = {"ClipSpace", "clip_space", "pixel_centre_offset"}
+# pixel_centre_offset("corner"), backends_for(clip_space), ClipSpace's and RendererCheck's
+# own fields; warn_distortion_ignored's target is what the lens is lost in, not a convention
+SUBJECT = {"ClipSpace", "clip_space", "pixel_centre_offset", "backends_for", "RendererCheck", "warn_distortion_ignored"}
 
 
-def test_convention_switches_are_keyword_only():
-    for name in sorted(set(camcal.__all__) - SUBJECT):
-        obj = getattr(camcal, name)
+@pytest.mark.parametrize("module", [camcal, camcal.render, camcal.formats, camcal.adapters], ids=lambda m: m.__name__)
+def test_convention_switches_are_keyword_only(module):
+    for name in sorted(set(module.__all__) - SUBJECT):
+        obj = getattr(module, name)
         functions = [obj] if inspect.isfunction(obj) else [
             member for member in vars(obj).values() if inspect.isfunction(member)
             or isinstance(member, classmethod)] if inspect.isclass(obj) else []

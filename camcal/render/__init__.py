@@ -216,7 +216,7 @@ def rasterize(
     >>> result.attributes.shape, bool(result.covered.all())  # doctest: +SKIP
     ((24, 32, 3), True)
     """
-    backend = check_backend(backend, api, action="draw")
+    backend = check_backend(backend, api=api, action="draw")
     space = clip_space(api)
     depth_format = check_depth_format(backend, depth_format)
     matrix = _check_array(matrix, "matrix", (4, 4), "float").astype(np.float64)

@@ -123,12 +123,12 @@ def backends_for(api: str | ClipSpace = "opengl", depth_format: str | None = Non
     return tuple(sorted(able, key=lambda b: (b != name, b == "opengl", BACKENDS.index(b))))
 
 
-def check_backend(backend: str, api: str | ClipSpace = "opengl", *, action: str = "check") -> str:
+def check_backend(backend: str, *, api: str | ClipSpace = "opengl", action: str = "check") -> str:
     """The lower-cased ``backend`` if it can draw clip space ``api``, else a
     :class:`CamcalError` saying why and naming the backends that can (``action``: the verb
     of the message, ``"check"`` or ``"draw"``).
 
-    >>> check_backend("vulkan", "opengl")  # doctest: +ELLIPSIS
+    >>> check_backend("vulkan", api="opengl")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     camcal.errors.CamcalError: cannot check api 'opengl' (...) on the vulkan backend: ...; backends that can: opengl

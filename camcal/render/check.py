@@ -175,7 +175,7 @@ def check_renderer(
         if api_name is None
         else check_choice(api_name, "api_name", tuple(API_PRESETS))
     )
-    backend = check_backend(backend, api)
+    backend = check_backend(backend, api=api)
     depth_format = check_depth_format(backend, depth_format)
     near, far = check_planes(near, far)
     plane = reference_plane(K, near, far, pixel_convention=pixel_convention)
