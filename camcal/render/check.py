@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import check_choice, check_instance, check_planes
+from .._backend import coerce
+from .._checks import check_choice, check_finite, check_instance, check_planes, check_shape
 from ..conventions import API_PRESETS, ClipSpace, clip_space
 from ..intrinsics import Intrinsics
 from ..projection import projection_from_intrinsics
@@ -89,6 +90,15 @@ class RendererCheck:
                 value = list(value)
             out[name] = value
         return out
+
+
+def _one_matrix(matrix: Any) -> np.ndarray:
+    """The (4, 4) matrix checked, as float64: real numbers (numpy or torch), all finite."""
+    _, (given,) = coerce([matrix], ["matrix"])
+    M = as_float64(given)
+    check_shape(M, (4, 4), "matrix", batched=False)
+    check_finite(np, M, "matrix")
+    return M
 
 
 def _worst(values: np.ndarray, covered: np.ndarray) -> float:
@@ -181,7 +191,7 @@ def check_renderer(
     plane = reference_plane(K, near, far, pixel_convention=pixel_convention)
     if matrix is None:
         matrix = projection_from_intrinsics(K, near, far, pixel_convention=pixel_convention, api=space)
-    matrix = as_float64(matrix)
+    matrix = _one_matrix(matrix)
     cam = plane.cam
     result = rasterize(
         matrix, cam.width, cam.height, backend=backend, api=space, depth_format=depth_format, **plane.scene(api=space)
@@ -243,6 +253,6 @@ def matrix_error_field(plane: ReferencePlane, matrix: Any, *, api: str | ClipSpa
     space = clip_space(api)
     cam = plane.cam
     u, v = cam.pixel_grid()
-    projected = matrix_projection(as_float64(matrix), plane.points(u, v), cam, api=space)
+    projected = matrix_projection(_one_matrix(matrix), plane.points(u, v), cam, api=space)
     pixels = projected.pixels.reshape(cam.height, cam.width, 2)
     return np.hypot(pixels[..., 0] - u, pixels[..., 1] - v)

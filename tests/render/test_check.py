@@ -211,6 +211,26 @@ def test_matrix_path_field_without_a_rasterizer():
         matrix_error_field(K, own)
 
 
+@pytest.mark.parametrize(
+    ("matrix", "message"),
+    [
+        (np.eye(3), r"matrix must have shape \(4, 4\); got shape \(3, 3\)"),
+        (np.zeros((2, 4, 4)), r"matrix must have shape \(4, 4\); got shape \(2, 4, 4\)"),
+        (np.full((4, 4), np.nan), r"matrix must be finite; got matrix\[0, 0\] = nan"),
+        (np.eye(4, dtype=bool), r"matrix must be a number; .*\(a boolean is not a number\)"),
+        ("P", r"matrix must be a real number or an array of real numbers; got 'P'"),
+    ],
+)
+def test_a_matrix_to_check_is_one_finite_4x4_matrix(matrix, message):
+    """Both paths refuse a matrix they cannot measure before drawing anything (a (3, 3) matrix
+    was a numpy matmul error, a NaN one a field of NaN)."""
+    K = CAMERAS["skew-160x120"]
+    with pytest.raises(CamcalError, match=f"^{message}"):
+        matrix_error_field(render.reference_plane(K, NEAR, 100.0), matrix)
+    with pytest.raises(CamcalError, match=f"^{message}"):
+        check_renderer(K, NEAR, 100.0, backend="opengl", matrix=matrix)
+
+
 def test_reference_scene_lies_between_near_and_far_in_the_eye_frame():
     K = CAMERAS["tall-48x240"]
     for api, forward in (("opengl", -1.0), ("direct3d", 1.0)):
