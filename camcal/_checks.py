@@ -20,9 +20,11 @@ from __future__ import annotations
 import contextlib
 import math
 import operator
+import os
 import sys
 from collections.abc import Callable, Sequence
 from contextvars import ContextVar
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,6 +34,7 @@ from .errors import CamcalError
 __all__ = [
     "ROTATION_TOLERANCE",
     "block_offset",
+    "check_broadcast",
     "check_choice",
     "check_finite",
     "check_flag",
@@ -42,6 +45,7 @@ __all__ = [
     "check_near_far",
     "check_number",
     "check_number_dtype",
+    "check_path",
     "check_planes",
     "check_positive",
     "check_positive_scalar",
@@ -56,6 +60,7 @@ __all__ = [
     "first_failure",
     "first_index",
     "indexed",
+    "real_array",
     "rotation_tolerance",
     "rotations_plainly_valid",
 ]
@@ -284,6 +289,20 @@ def check_flag(value: object, name: str) -> bool:
     raise CamcalError(f"{name} must be True or False; got {value!r}")
 
 
+def check_path(value: object, name: str = "path") -> Path:
+    """``value`` as a :class:`pathlib.Path` if it names a file or folder (a ``str`` or an
+    ``os.PathLike``), else a :class:`CamcalError`.
+
+    >>> check_path(None)
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: path must be a file name (a str or an os.PathLike); got NoneType
+    """
+    if isinstance(value, str | os.PathLike):
+        return Path(value)
+    raise CamcalError(f"{name} must be a file name (a str or an os.PathLike); got {type(value).__name__}")
+
+
 def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) -> tuple[int, int]:
     """``value`` as an image size ``(width, height)``: two whole numbers of pixels (Python or
     numpy integers, never a bool) in [1, ``largest``], else a :class:`CamcalError`.
@@ -403,6 +422,28 @@ def check_number_dtype(dtype: Any, name: str, value: object) -> None:
         raise CamcalError(f"{name} must be a real number or an array of real numbers; got {excerpt(value)}")
 
 
+def real_array(value: Any, name: str) -> np.ndarray:
+    """``value`` as a float64 numpy array if it holds real numbers: Python, numpy or torch (a
+    tensor that requires grad is detached); a boolean, text, a complex number, an object or an
+    integer past float64's range is not one (:func:`check_number_dtype`).
+
+    >>> real_array([1, 2], "t").dtype
+    dtype('float64')
+    >>> real_array(np.array([1 + 2j]), "points")
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: points must be a real number or an array of real numbers; got array([1.+2.j])
+    """
+    if hasattr(value, "detach"):
+        value = value.detach().cpu().numpy()
+    try:
+        given = np.asarray(value)
+    except (TypeError, ValueError, OverflowError):  # a ragged list
+        raise CamcalError(f"{name} must be an array of numbers; got {excerpt(value)}") from None
+    check_number_dtype(given.dtype, name, value)
+    return given.astype(np.float64)
+
+
 def check_shape(
     array: Any, tail: tuple[int | None, ...] | list[tuple[int | None, ...]], name: str, *, batched: bool = True
 ) -> None:
@@ -442,6 +483,31 @@ def check_shape(
     names = [spelled(want) for want in tails]
     wanted = names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
     raise _wrong_shape(name, wanted, shape)
+
+
+def check_broadcast(arrays: Sequence[Any], names: Sequence[str], tails: Sequence[int] | None = None) -> tuple[int, ...]:
+    """The batch shape that ``arrays`` broadcast to (each without its last ``tails[i]`` axes,
+    its matrix or vector axes), else a :class:`CamcalError` naming two that do not.
+
+    >>> check_broadcast([np.zeros(2), np.zeros(3)], ["near", "far"])
+    Traceback (most recent call last):
+    ...
+    camcal.errors.CamcalError: far (batch shape (3,)) does not broadcast with near (batch shape (2,))
+    """
+    kept = [0] * len(arrays) if tails is None else tails
+    shapes = [tuple(a.shape[: len(a.shape) - t]) for a, t in zip(arrays, kept, strict=True)]
+    try:
+        return np.broadcast_shapes(*shapes)
+    except ValueError:
+        for i, shape in enumerate(shapes):
+            for j in range(i):
+                try:
+                    np.broadcast_shapes(shapes[j], shape)
+                except ValueError:
+                    raise CamcalError(
+                        f"{names[i]} (batch shape {shape}) does not broadcast with {names[j]} (batch shape {shapes[j]})"
+                    ) from None
+        raise  # three shapes that broadcast pairwise always broadcast together: not reached
 
 
 def check_rank(array: object, minimum: int, name: str, shape: str) -> None:

@@ -75,7 +75,7 @@ def _write(value: Float, sign: float, out: np.ndarray) -> None:
 def near_far_ok(n: np.ndarray, f: np.ndarray) -> bool:
     """``0 < near < inf`` and ``far > near`` everywhere, as two reductions (NaN fails; a near
     plane below a far plane is finite)."""
-    return bool(n.min() > 0 and (f > n).all())
+    return bool(n.size == 0 or f.size == 0 or (n.min() > 0 and (f > n).all()))
 
 
 def plane_terms(n: np.ndarray, f: np.ndarray, space: ClipSpace) -> tuple[Float, Float]:
@@ -84,7 +84,7 @@ def plane_terms(n: np.ndarray, f: np.ndarray, space: ClipSpace) -> tuple[Float, 
     if not near_far_ok(n, f):
         check_near_far(np, n, f)
     z_near, z_far = space.ndc_depth_near_far
-    if f.max() < math.inf:  # every far plane finite: depth_terms as they are
+    if f.size and f.max() < math.inf:  # every far plane finite: depth_terms as they are
         span = f - n
         return (z_far * f - z_near * n) / span, (z_near - z_far) * f * n / span
     return depth_row(np, n, f, space)

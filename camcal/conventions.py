@@ -158,7 +158,7 @@ def clip_space(
     if base is None:
         base = api if isinstance(api, ClipSpace) else API_PRESETS[check_choice(api, "api", tuple(API_PRESETS))]
     overridden = (depth_range, reversed_z, ndc_y, handedness, framebuffer_origin)
-    if overridden == (None, None, None, None, None):
+    if all(value is None for value in overridden):
         return base  # frozen: the preset (or the given space) itself, not a copy
     overrides = {
         "depth_range": depth_range,

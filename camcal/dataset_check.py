@@ -64,7 +64,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_finite, check_number_dtype, check_shape
+from ._checks import check_finite, check_shape, excerpt, real_array
 from .errors import CamcalError
 from .formats._record import Camera, camera_records
 from .intrinsics import Intrinsics, convert_pixel_convention
@@ -838,12 +838,7 @@ def _points_array(points: Any) -> np.ndarray | None:
     if points is None:
         return None
     xyz = getattr(points, "xyz", points)
-    try:
-        array = np.asarray(xyz, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise CamcalError(
-            f"points must be an (M, 3) array of numbers or SparsePoints; got {type(points).__name__}"
-        ) from None
+    array = real_array(xyz, "points")
     check_shape(array, (None, 3), "points", batched=False)
     if not len(array):
         raise CamcalError("points must hold at least one point; got shape (0, 3)")
@@ -938,13 +933,13 @@ def check_pose_matrices(matrices: Any, names: Sequence[str] | None = None) -> li
     >>> [f.summary.split(":")[0] for f in check_pose_matrices(np.concatenate([np.eye(4)[None], flipped]))]
     ['1 pose matrix is mirrored (det = -1)']
     """
-    given = np.asarray(matrices)
-    check_number_dtype(given.dtype, "matrices", matrices)
-    check_shape(given, [(None, 4, 4), (None, 3, 4), (None, 3, 3)], "matrices", batched=False)
-    A = given.astype(np.float64)
+    A = real_array(matrices, "matrices")
+    check_shape(A, [(None, 4, 4), (None, 3, 4), (None, 3, 3)], "matrices", batched=False)
     check_finite(np, A, "matrices")
     A = A[:, :3, :3]
-    labels = list(names) if names is not None else [f"#{k}" for k in range(len(A))]
+    if names is not None and (isinstance(names, str) or not isinstance(names, Sequence | np.ndarray)):
+        raise CamcalError(f"names must be a sequence of labels, one per matrix; got {excerpt(names)}")
+    labels = [str(name) for name in names] if names is not None else [f"#{k}" for k in range(len(A))]
     if len(labels) != len(A):
         raise CamcalError(f"names must give one label per matrix ({len(A)}); got {len(labels)}")
     det = np.linalg.det(A)

@@ -61,7 +61,7 @@ from ._backend import (
     is_torch,
     namespace,
 )
-from ._checks import check_choice, check_integer, check_near_far, check_rule
+from ._checks import check_broadcast, check_choice, check_integer, check_near_far, check_rule
 from .conventions import ClipSpace, clip_space
 from .errors import CamcalError
 
@@ -94,6 +94,7 @@ def _planes(distance: Any, near: Any, far: Any, name: str, *, in_range: bool) ->
     """Coerce and check: 0 < near < far <= inf, and ``distance`` positive (infinite only with
     an infinite far plane), or with ``in_range`` within [near, far] (to a few ulps)."""
     xp, (d, n, f) = coerce([distance, near, far], [name, "near", "far"])
+    check_broadcast([d, n, f], [name, "near", "far"])
     check_near_far(xp, n, f)
     check_rule(xp, d > 0, d, name, "be positive (an eye distance in front of the camera)")
     check_rule(xp, xp.isfinite(d) | ~xp.isfinite(f), d, name, "be finite (with a finite far plane)")
@@ -300,6 +301,7 @@ def distance_from_depth_buffer(
     if any(map(is_dask, (value, near, far))):
         return _lazy(distance_from_depth_buffer, [value, near, far], api=space, unorm_bits=unorm_bits)
     xp, (w, n, f) = coerce([_unorm_values(value, unorm_bits), near, far], ["value", "near", "far"])
+    check_broadcast([w, n, f], ["value", "near", "far"])
     check_near_far(xp, n, f)
     shared = _far_terms(np, n, f)[2:] if xp is np and n.ndim == 0 and f.ndim == 0 else None
 

@@ -215,5 +215,7 @@ def convert_pixel_convention(K: Intrinsics, *, source: str, target: str) -> Intr
     319.5
     """
     check_intrinsics(K)
+    source = check_choice(source, "source", PIXEL_CONVENTIONS)
+    target = check_choice(target, "target", PIXEL_CONVENTIONS)
     shift = pixel_centre_offset(target) - pixel_centre_offset(source)
     return Intrinsics(fx=K.fx, fy=K.fy, cx=K.cx + shift, cy=K.cy + shift, width=K.width, height=K.height, skew=K.skew)

@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 
 from ._backend import Array, coerce, is_torch
-from ._checks import check_choice, check_shape, excerpt
-from .errors import CamcalError
+from ._checks import check_choice, check_shape, real_array
 
 __all__ = ["LANGUAGES", "LAYOUTS", "flatten_matrix", "matrix_for_layout", "matrix_from_memory", "shader_literal"]
 
@@ -103,10 +102,7 @@ def matrix_from_memory(values: Any, *, layout: str) -> np.ndarray:
     True
     """
     layout = check_choice(layout, "layout", LAYOUTS)
-    try:
-        host = np.asarray(values.detach().cpu() if hasattr(values, "detach") else values, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise CamcalError(f"values must be 16 numbers per matrix; got {excerpt(values)}") from None
+    host = real_array(values, "values")
     check_shape(host, (16,), "values")
     grid = host.reshape(*host.shape[:-1], 4, 4)
     return grid if layout == "row_major" else np.swapaxes(grid, -1, -2)

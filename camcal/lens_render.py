@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._checks import check_choice, check_planes, check_scalar
+from ._checks import check_choice, check_flag, check_planes, check_scalar
 from .conventions import ClipSpace, clip_space
 from .depth import distance_from_depth_buffer
 from .errors import CamcalError
@@ -394,6 +394,7 @@ def distorted_render(
     """
     lens = lens_from_camera(camera)
     near, far = check_planes(near, far)
+    cubemap = None if cubemap is None else check_flag(cubemap, "cubemap")
     oversample = check_scalar(oversample, "oversample", "be in (0, 16]", lambda v: 0 < v <= 16)
     space = clip_space(api)
     projection_from_intrinsics(camera.intrinsics, near, far, pixel_convention="opencv", api=space)  # K checked first

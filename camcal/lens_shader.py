@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_choice
+from ._checks import check_choice, check_instance, check_path
 from .errors import CamcalError
 from .lens import lens_from_camera
 from .lens_render import DistortedRender
@@ -560,6 +560,15 @@ def st_map(result: DistortedRender) -> np.ndarray:
     return out
 
 
+def _openexr(action: str) -> Any:
+    """The ``OpenEXR`` module, or a :class:`CamcalError` that says how to install it."""
+    try:
+        import OpenEXR
+    except ModuleNotFoundError:
+        raise CamcalError(f"{action} an EXR ST map needs the OpenEXR package: pip install 'OpenEXR>=3.3'") from None
+    return OpenEXR
+
+
 def write_st_map(result: DistortedRender, path: str | os.PathLike[str]) -> None:
     """Write :func:`st_map` as a float32 (FLOAT) RGBA OpenEXR file, ZIP-compressed, written
     atomically. Needs the ``OpenEXR`` package (``pip install OpenEXR``; the OpenCV wheels
@@ -574,10 +583,9 @@ def write_st_map(result: DistortedRender, path: str | os.PathLike[str]) -> None:
     >>> read_st_map(path).shape
     (60, 80, 4)
     """
-    try:
-        import OpenEXR
-    except ModuleNotFoundError:
-        raise CamcalError("writing an EXR ST map needs the OpenEXR package: pip install 'OpenEXR>=3.3'") from None
+    check_instance(result, DistortedRender, "result")
+    check_path(path)
+    OpenEXR = _openexr("writing")
     from ._staging import staged
 
     data = st_map(result)
@@ -589,9 +597,13 @@ def write_st_map(result: DistortedRender, path: str | os.PathLike[str]) -> None:
 
 def read_st_map(path: str | os.PathLike[str]) -> np.ndarray:
     """(H, W, 4) float32 RGBA of an ST-map EXR (as :func:`write_st_map` writes it)."""
-    import OpenEXR
-
-    with OpenEXR.File(str(path), separate_channels=True) as exr:
+    p = check_path(path)
+    OpenEXR = _openexr("reading")
+    try:
+        exr = OpenEXR.File(str(p), separate_channels=True)
+    except RuntimeError as error:  # OpenEXR's error for a missing or unreadable file
+        raise CamcalError(f"{path}: cannot read it as an EXR ST map ({error})") from None
+    with exr:
         channels = exr.channels()
         missing = [c for c in "RGBA" if c not in channels]
         if missing:

@@ -23,7 +23,15 @@ from typing import Any
 import numpy as np
 
 from ._backend import SCALAR_TYPES, Array, as_python, coerce, dask_blocks, in_blocks, is_dask
-from ._checks import check_instance, check_intrinsics, check_near_far, check_rule, check_shape
+from ._checks import (
+    check_broadcast,
+    check_instance,
+    check_intrinsics,
+    check_near_far,
+    check_rule,
+    check_shape,
+    check_whole,
+)
 from ._kernels import BlockCamera, flat, matrix_terms_into, plane_terms, projection_into, shared_plane_terms
 from ._perspective import (
     PACK_4X4,
@@ -62,6 +70,7 @@ def camera_arrays(
     names = [*CAMERA_NAMES, *(name for name, _ in extra)]
     values = [K.fx, K.fy, K.cx, K.cy, K.width, K.height, K.skew, near, far, *(v for _, v in extra)]
     xp, arrays = coerce(values, names, keep_integers=deferred)
+    check_broadcast(arrays[: len(CAMERA_NAMES)], CAMERA_NAMES)
     if not (deferred and xp is np):
         arrays[2], arrays[3] = arrays[2] + offset, arrays[3] + offset
     return xp, arrays
@@ -115,7 +124,10 @@ def scalar_camera(
     if type(near) is float and type(far) is float:
         n, f = near, far
     elif type(near) in SCALAR_TYPES and type(far) in SCALAR_TYPES:
-        n, f = float(near), float(far)  # type: ignore[arg-type]
+        try:
+            n, f = float(near), float(far)  # type: ignore[arg-type]
+        except OverflowError:  # an int past float64's range: the array path refuses it by name
+            return None
     else:
         return None
     if not (0 < n < _INF and f > n):
@@ -254,7 +266,8 @@ def intrinsics_from_projection(
     """
     offset = _OFFSETS.get(pixel_convention) if type(pixel_convention) is str else None
     signs = PRESET_SIGNS.get(api) if type(api) is str else api_signs(api)
-    if offset is not None and signs is not None and type(width) in SCALAR_TYPES and type(height) in SCALAR_TYPES:
+    sized = type(width) in SCALAR_TYPES and type(height) in SCALAR_TYPES and 0 < width < 2**53 and 0 < height < 2**53
+    if offset is not None and signs is not None and sized:  # (other sizes: the array path refuses them by name)
         terms = perspective_terms_scalar(P, signs)
         if terms is not None:  # camera_from_terms in Python floats (the same operations)
             m00, m01, m02, m11, m12, n, f = terms
@@ -276,6 +289,8 @@ def intrinsics_from_projection(
     offset = 0.5 - pixel_centre_offset(pixel_convention)
     xp, (P, w, h) = coerce([P, width, height], ["P", "width", "height"])
     check_shape(P, (4, 4), "P")
+    check_whole(xp, w, "width", positive=True)
+    check_whole(xp, h, "height", positive=True)
     if xp is np:
         fx, fy, cx, cy, skew, near, far = _intrinsics_numpy(P, w, h, offset, space)
         K = Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=width, height=height, skew=skew)
@@ -343,6 +358,7 @@ def frustum_from_intrinsics(K: Intrinsics, near: Any, far: Any, *, pixel_convent
     if camera is not None and camera[6] == 0:
         return _scalar_frustum(*frustum_edges(*camera[:9]))
     xp, (fx, fy, px, py, w, h, s, n, f) = camera_arrays(K, near, far, pixel_convention)
+    check_near_far(xp, n, f)
     check_rule(
         xp,
         s == 0,
@@ -390,6 +406,8 @@ def intrinsics_from_frustum(
         [frustum.left, frustum.right, frustum.bottom, frustum.top, frustum.near, width, height],
         ["left", "right", "bottom", "top", "near", "width", "height"],
     )
+    check_whole(xp, w, "width", positive=True)
+    check_whole(xp, h, "height", positive=True)
     check_rule(xp, r > l, xp.broadcast_arrays(r, l)[0], "right", "be greater than left for a camera")
     check_rule(xp, t > b, xp.broadcast_arrays(t, b)[0], "top", "be greater than bottom for a camera")
     offset = 0.5 - pixel_centre_offset(pixel_convention)

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_whole
+from ._checks import check_intrinsics, check_whole
 from .conventions import ClipSpace, clip_space
 from .errors import CamcalError
 from .intrinsics import Intrinsics, pixel_centre_offset
@@ -92,6 +92,7 @@ def scalar_camera(K: Intrinsics, *, pixel_convention: str = "opencv", purpose: s
     >>> scalar_camera(Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)).width
     640
     """
+    check_intrinsics(K)
     values: dict[str, float] = {}
     for name in ("fx", "fy", "cx", "cy", "skew", "width", "height"):
         array = as_float64(getattr(K, name))
@@ -190,5 +191,10 @@ def matrix_projection(P: Any, points: Any, cam: ScalarCamera, api: str | ClipSpa
     inside = (w > 0) & (np.abs(x) <= w) & (np.abs(y) <= w) & (z >= z_low) & (z <= w)
     with np.errstate(divide="ignore", invalid="ignore"):
         ndc = clip[:, :3] / w[:, None]
-    u, v = pixel_from_ndc(ndc[:, 0], ndc[:, 1], cam.width, cam.height, pixel_convention=cam.pixel_convention, api=space)
-    return MatrixProjection(np.stack([as_float64(u), as_float64(v)], axis=-1), ndc[:, 2], inside)
+    pixels = np.full((len(ndc), 2), np.nan)  # NaN where the divide by w gave no point (w = 0)
+    seen = np.isfinite(ndc[:, :2]).all(axis=1)
+    u, v = pixel_from_ndc(
+        ndc[seen, 0], ndc[seen, 1], cam.width, cam.height, pixel_convention=cam.pixel_convention, api=space
+    )
+    pixels[seen] = np.stack([as_float64(u), as_float64(v)], axis=-1)
+    return MatrixProjection(pixels, ndc[:, 2], inside)

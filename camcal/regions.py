@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ._backend import coerce
+from ._backend import as_python, coerce
 from ._checks import check_integer, check_intrinsics, check_whole
 from .intrinsics import Intrinsics, pixel_centre_offset
 
@@ -63,6 +63,7 @@ def crop_intrinsics(K: Intrinsics, x: Any, y: Any, width: Any, height: Any) -> I
     xp, (x_, y_) = coerce([x, y], ["x", "y"])
     check_whole(xp, x_, "x")
     check_whole(xp, y_, "y")
+    x, y = as_python(x_), as_python(y_)
     return Intrinsics(fx=K.fx, fy=K.fy, cx=K.cx - x, cy=K.cy - y, width=width, height=height, skew=K.skew)
 
 

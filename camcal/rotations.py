@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from ._backend import Array, coerce
-from ._checks import check_rotation, check_rule, check_shape
+from ._checks import check_flag, check_rotation, check_rule, check_shape
 
 __all__ = ["quaternion_from_rotation", "rotation_from_quaternion", "rotation_from_rvec", "rvec_from_rotation"]
 
@@ -106,6 +106,7 @@ def rotation_from_quaternion(quaternion: Array, *, scalar_first: bool = True) ->
     >>> (R @ [1.0, 0.0, 0.0]).round(12) + 0.0
     array([0., 1., 0.])
     """
+    scalar_first = check_flag(scalar_first, "scalar_first")
     xp, (q,) = coerce([quaternion], ["quaternion"])
     check_shape(q, (4,), "quaternion")
     norm2 = xp.sum(q * q, axis=-1)
@@ -148,6 +149,7 @@ def quaternion_from_rotation(R: Array, *, scalar_first: bool = True) -> Array:
     >>> quaternion_from_rotation(np.eye(3))
     array([1., 0., 0., 0.])
     """
+    scalar_first = check_flag(scalar_first, "scalar_first")
     xp, (R,) = coerce([R], ["R"])
     check_rotation(xp, R)
     r = [[R[..., i, j] for j in range(3)] for i in range(3)]

@@ -15,13 +15,13 @@ from typing import Any
 import numpy as np
 
 from ._backend import Array, dask_blocks, in_blocks, is_dask
-from ._checks import ROTATION_TOLERANCE, check_finite, check_near_far, check_rotation, check_shape
+from ._checks import ROTATION_TOLERANCE, check_broadcast, check_finite, check_near_far, check_rotation, check_shape
 from ._kernels import BlockCamera, flat, plane_terms, shared_plane_terms, view_projection_into
 from ._perspective import PACK_4X4, depth_row, perspective_entries
 from .conventions import ClipSpace, clip_space
 from .intrinsics import Intrinsics, pixel_centre_offset
 from .poses import eye_from_opencv
-from .projection import camera_arrays, camera_terms, scalar_perspective
+from .projection import CAMERA_NAMES, camera_arrays, camera_terms, scalar_perspective
 
 __all__ = ["view_projection_from_camera"]
 
@@ -75,6 +75,7 @@ def view_projection_from_camera(
     xp, arrays = camera_arrays(K, near, far, pixel_convention, ("R", R), ("t", t), deferred=True)
     check_shape(arrays[-2], (3, 3), "R")
     check_shape(arrays[-1], (3,), "t")
+    check_broadcast(arrays, [*CAMERA_NAMES, "R", "t"], [0] * 9 + [2, 1])
     if xp is np:  # deferred: cx, cy as given, integer fields unconverted
         arrays[-2:] = [np.asarray(a, dtype=np.result_type(a, 0.0)) for a in arrays[-2:]]
         return _view_projection_numpy(space, arrays, 0.5 - pixel_centre_offset(pixel_convention))
@@ -92,6 +93,8 @@ def view_projection_from_camera(
             v if isinstance(v, float) else v[..., None]
             for v in perspective_entries(*camera_terms(fx, fy, px, py, w, h, s), a, b, sign, y)
         )
+        pose = np.broadcast_shapes(tuple(R.shape[:-2]), tuple(t.shape[:-1]))
+        R, t = xp.broadcast_to(R, (*pose, 3, 3)), xp.broadcast_to(t, (*pose, 3))
         view = xp.concat([R, t[..., None]], axis=-1) * eye_rows  # the top 3 rows of V
         rows = view_projection_rows(p, view[..., 0, :], view[..., 1, :], view[..., 2, :])
         if out is None:

@@ -14,11 +14,19 @@ from __future__ import annotations
 from typing import Any
 
 from ._backend import Array, as_python, coerce, namespace
-from ._checks import check_rank
+from ._checks import check_finite, check_positive, check_rank
 from .conventions import ClipSpace, clip_space
 from .intrinsics import pixel_centre_offset
 
 __all__ = ["image_from_framebuffer", "ndc_from_pixel", "pixel_from_ndc"]
+
+
+def _check_viewport(xp: Any, *coordinates: tuple[Array, str], width: Array, height: Array) -> None:
+    """Finite coordinates and a positive finite viewport size (:mod:`camcal._checks`)."""
+    for value, name in coordinates:
+        check_finite(xp, value, name)
+    check_positive(xp, width, "width")
+    check_positive(xp, height, "height")
 
 
 def pixel_from_ndc(
@@ -35,7 +43,8 @@ def pixel_from_ndc(
     """
     space = clip_space(api)
     offset = pixel_centre_offset(pixel_convention) - 0.5
-    _, (x, y, w, h) = coerce([x, y, width, height], ["x", "y", "width", "height"])
+    xp, (x, y, w, h) = coerce([x, y, width, height], ["x", "y", "width", "height"])
+    _check_viewport(xp, (x, "x"), (y, "y"), width=w, height=h)
     up = space.y_sign * y
     return as_python((x + 1) * w / 2 + offset), as_python((1 - up) * h / 2 + offset)
 
@@ -50,7 +59,8 @@ def ndc_from_pixel(
     """
     space = clip_space(api)
     offset = 0.5 - pixel_centre_offset(pixel_convention)
-    _, (u, v, w, h) = coerce([u, v, width, height], ["u", "v", "width", "height"])
+    xp, (u, v, w, h) = coerce([u, v, width, height], ["u", "v", "width", "height"])
+    _check_viewport(xp, (u, "u"), (v, "v"), width=w, height=h)
     x = 2 * (u + offset) / w - 1
     up = 1 - 2 * (v + offset) / h
     return as_python(x), as_python(space.y_sign * up)

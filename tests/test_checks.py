@@ -3,6 +3,8 @@ the core refusing a wrong type with a CamcalError (never an AttributeError or Ty
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -277,3 +279,91 @@ def test_a_quoted_array_stays_on_one_line():
         camcal.Intrinsics(np.eye(3, dtype=bool), 500.0, 319.5, 239.5, 640, 480)
     assert "\n" not in str(caught.value)
     assert str(caught.value).startswith("fx must be a number; got array([[ True, False, False…se], [False, False, True]])")
+
+
+CAMERA = Camera(K)
+REFUSED = {  # a public call with one wrong argument -> the start of its CamcalError
+    "ndc_from_pixel width": (lambda: camcal.ndc_from_pixel(319.5, 239.5, -1, 480), "width must be positive and finite"),
+    "ndc_from_pixel u": (lambda: camcal.ndc_from_pixel(np.nan, 239.5, 640, 480), "u must be finite; got u = nan"),
+    "pixel_from_ndc width": (lambda: camcal.pixel_from_ndc(-1.0, 1.0, 0, 480), "width must be positive and finite"),
+    "pixel_from_ndc x": (lambda: camcal.pixel_from_ndc(np.array([0.0, np.inf]), 0.0, 640, 480), r"x must be finite; got x\[1\] = inf"),
+    "scalar_first": (lambda: camcal.quaternion_from_rotation(np.eye(3), scalar_first=None), "scalar_first must be True or False"),
+    "scalar_first array": (lambda: camcal.rotation_from_quaternion(np.array([1.0, 0, 0, 0]), scalar_first=np.array([True])),
+                           "scalar_first must be True or False"),
+    "cubemap": (lambda: camcal.distorted_render(SMALL, 0.5, 50.0, cubemap="x"), "cubemap must be True or False"),
+    "complex points": (lambda: camcal.pixels_from_points(CAMERA, np.array([[1 + 2j, 0, 1]])), "points must be a real number"),
+    "text points": (lambda: camcal.pixels_from_points(CAMERA, np.array([["1", "0", "1"]])), "points must be a real number"),
+    "complex rotation": (lambda: Camera(K, None, np.eye(3) + 0j, np.zeros(3)), "rotation must be a real number"),
+    "complex adapter pose": (lambda: unity(K, 0.1, 100.0, rotation=np.eye(3) + 0j, translation=np.zeros(3)),
+                             "rotation must be a real number"),
+    "huge values": (lambda: camcal.matrix_from_memory([10**400] * 16, layout="row_major"), "values must be a real number"),
+    "huge far": (lambda: camcal.projection_from_intrinsics(K, 0.1, 10**400), "far must be a real number"),
+    "huge width": (lambda: camcal.intrinsics_from_projection(P, 10**400, 480), "width must be a real number"),
+    "nan width": (lambda: camcal.intrinsics_from_projection(P, np.nan, 480), "width must be a positive whole number"),
+    "frustum width": (lambda: camcal.intrinsics_from_frustum(camcal.frustum_from_intrinsics(K, 0.1, 10.0), -640, 480),
+                      "width must be a positive whole number"),
+    "frustum near": (lambda: camcal.frustum_from_intrinsics(K, np.nan, 3.0), "near must be positive and finite"),
+    "convention source": (lambda: camcal.convert_pixel_convention(K, source=None, target="corner"), "source must be one of"),
+    "reversed_z array": (lambda: camcal.clip_space("opengl", reversed_z=np.array([True])), "reversed_z must be True or False"),
+    "empty near": (lambda: camcal.ndc_depth_from_distance(np.ones(3), [], 3.0), r"near \(batch shape \(0,\)\) does not broadcast"),
+    "mismatched planes": (lambda: camcal.projection_from_intrinsics(K, np.array([0.1, 0.2]), np.array([1.0, 2.0, 3.0])),
+                          r"far \(batch shape \(3,\)\) does not broadcast with near \(batch shape \(2,\)\)"),
+    "mismatched poses": (lambda: camcal.view_projection_from_camera(K, np.tile(np.eye(3), (4, 1, 1)), np.zeros((2, 3)), 1.0, 3.0),
+                         r"t \(batch shape \(2,\)\) does not broadcast with R \(batch shape \(4,\)\)"),
+    "camera near": (lambda: Camera(K, near=[1.0], far=[2.0]), r"a Camera's near is one number; got near = \[1.0\]"),
+    "source_format": (lambda: Camera(K, source_format=np.nan), "source_format must be one of"),
+    "coefficients": (lambda: camcal.Distortion("plumb_bob", None), "distortion coefficients must be a sequence of numbers"),
+    "records": (lambda: camcal.formats.dumps(None, "ros"), "cameras must be a camcal.Camera or a sequence of them"),
+    "dataset": (lambda: camcal.check_dataset(None), "cameras must be a camcal.Camera or a sequence of them"),
+    "verify K": (lambda: camcal.verify(None, 0.1, 10.0), "K must be a camcal.Intrinsics"),
+    "describe": (lambda: camcal.formats.describe(None), "camera must be a camcal.Camera"),
+    "blender sensor": (lambda: camcal.formats.blender_from_intrinsics(K, sensor_width=None), "sensor_width must be a positive"),
+    "blender camera": (lambda: camcal.formats.intrinsics_from_blender(None), "camera must be a camcal.formats.BlenderCamera"),
+    "warn target": (lambda: camcal.formats.warn_distortion_ignored(CAMERA, target=None), "target must be a str"),
+    "centring_crop": (lambda: centring_crop(None), "camera must be a camcal.Intrinsics or a camcal.Camera"),
+    "st map": (lambda: camcal.write_st_map(None, "map.exr"), "result must be a camcal.DistortedRender"),
+    "load path": (lambda: camcal.load(None), r"path must be a file name \(a str or an os.PathLike\); got NoneType"),
+    "load name": (lambda: camcal.load("cameras.txt", name=np.array(["a"])), "name must be a str"),
+    "load format": (lambda: camcal.load("cameras.txt", format=np.array(["colmap"])), "format must be one of"),
+    "batch path": (lambda: camcal.load_batch(3), "path must be a file name"),
+    "points path": (lambda: camcal.load_colmap_points(None), "path must be a file name"),
+    "detect text": (lambda: camcal.formats.detect_format("x.yaml", text=5), "text must be a str"),
+    "save path": (lambda: camcal.save(CAMERA, None, "ros"), "path must be a file name"),
+    "pose names": (lambda: _checks_pose_matrices(np.eye(4)[None], names=True), "names must be a sequence of labels"),
+}
+
+
+def _checks_pose_matrices(*args: object, **kwargs: object) -> object:
+    from camcal.dataset_check import check_pose_matrices
+
+    return check_pose_matrices(*args, **kwargs)
+
+
+@pytest.mark.parametrize("case", sorted(REFUSED))
+def test_a_wrong_argument_is_refused_by_name(case):
+    """Each of these was a TypeError, ValueError, AttributeError or OverflowError, a silently
+    dropped imaginary part, a wrong finite number or a NaN before (a sweep of every public
+    function with hostile values); now one CamcalError that names the argument."""
+    call, message = REFUSED[case]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(camcal.CamcalError, match=f"^{message}"):
+            call()
+
+
+def test_an_image_size_is_read_even_where_the_file_stores_its_own(tmp_path):
+    (tmp_path / "cameras.txt").write_text("1 PINHOLE 640 480 500 500 320 240\n")
+    with pytest.raises(camcal.CamcalError, match=r"^image_size must be \(width, height\)"):
+        camcal.load_batch(tmp_path / "cameras.txt", image_size="x")
+
+
+def test_torch_poses_convert_without_a_warning():
+    torch = pytest.importorskip("torch")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        R = torch.eye(3, dtype=torch.float64, requires_grad=True)
+        camera = Camera(K, None, R, torch.zeros(3, dtype=torch.float64))
+        assert camera.rotation.dtype == np.float64
+        a = camcal.view_projection_from_camera(K, torch.eye(3, dtype=torch.float64), torch.zeros(2, 3, dtype=torch.float64), 1.0, 3.0)
+        b = camcal.view_projection_from_camera(K, np.eye(3), np.zeros((2, 3)), 1.0, 3.0)
+    np.testing.assert_array_equal(a.numpy(), b)

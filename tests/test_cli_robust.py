@@ -296,7 +296,7 @@ def test_the_python_path_for_16_numbers_takes_its_order():
         camcal.matrix_from_memory(np.zeros(12), layout="row_major")
     with pytest.raises(CamcalError, match="layout must be one of"):
         camcal.matrix_from_memory(np.zeros(16), layout="rows")
-    with pytest.raises(CamcalError, match="16 numbers"):
+    with pytest.raises(CamcalError, match="^values must be a real number or an array of real numbers"):
         camcal.matrix_from_memory("abc", layout="row_major")
 
 

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import check_choice, check_planes
+from .._checks import check_choice, check_instance, check_planes
 from ..conventions import clip_space
 from ..errors import CamcalError
 from ..formats import Camera
@@ -190,6 +190,7 @@ def centring_crop(camera: Intrinsics | Camera, mode: str = "crop") -> CentringCr
     >>> (c.left, c.top, c.width, c.height), c.intrinsics.cx
     ((0, 0, 601, 480), 300.0)
     """
+    check_instance(camera, (Intrinsics, Camera), "camera")
     K = camera.intrinsics if isinstance(camera, Camera) else camera
     mode = check_choice(mode, "mode", ("crop", "pad"))
     if K.skew != 0:

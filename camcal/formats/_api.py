@@ -8,7 +8,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from .._checks import check_choice, check_image_size
+from .._checks import check_choice, check_image_size, check_instance, check_path
 from ..errors import CamcalError
 from . import (
     blender,
@@ -61,7 +61,8 @@ def detect_format(path: str | os.PathLike[str], text: str | None = None) -> str:
         one of :data:`FORMATS`; :class:`CamcalError` listing them when no format or more
         than one fits.
     """
-    p = Path(path)
+    p = check_path(path)
+    check_instance(text, str, "text", optional=True)
     if text is None and colmap.claims(p):  # a model folder or a COLMAP model file name
         return "colmap"
     if text is None and (binary := _binary_module(p, None)) is not None:
@@ -130,13 +131,14 @@ def load_all(
     [('camera 1', 319.5), ('camera 2', 159.5)]
     """
     size = _image_size(image_size)
-    p = Path(path)
-    if format in (None, "colmap", "COLMAP") and colmap.claims(p):  # streamed, folders and .bin included
+    p = check_path(path)
+    chosen = None if format is None else check_choice(format, "format", FORMATS)
+    if chosen in (None, "colmap") and colmap.claims(p):  # streamed, folders and .bin included
         return colmap.load_batch(p).records()
-    if (binary := _binary_module(p, format)) is not None:
+    if (binary := _binary_module(p, chosen)) is not None:
         return binary.read_file(p, Source(p), size)
-    text = read_text(path)
-    name = detect_format(p, text) if format is None else check_choice(format, "format", FORMATS)
+    text = read_text(p)
+    name = detect_format(p, text) if chosen is None else chosen
     source = Source(p)
     if name == "colmap":
         return colmap.read(text, source, size, path=p)
@@ -163,6 +165,7 @@ def load(
     >>> load(path).intrinsics.fx
     500.0
     """
+    check_instance(name, str, "name", optional=True)
     cameras = load_all(path, format, image_size=image_size)
     names = [c.name for c in cameras][:10]
     remedy = ("name", f"one of {_listed(names)}" + (", ..." if len(cameras) > 10 else ""))
@@ -226,7 +229,7 @@ def save(cameras: Camera | Sequence[Camera], path: str | os.PathLike[str], forma
     >>> detect_format(path)
     'opencv'
     """
-    p = Path(path)
+    p = check_path(path)
     name = (
         ("colmap" if colmap.claims(p) or p.suffix.lower() == ".bin" else _save_format(p))
         if format is None

@@ -12,7 +12,6 @@ import os
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import MISSING, dataclass, fields
-from pathlib import Path
 from typing import Any, overload
 
 import numpy as np
@@ -21,6 +20,7 @@ from .._checks import (
     check_choice,
     check_finite,
     check_instance,
+    check_path,
     check_rotation,
     check_rule,
     check_scene_bounds,
@@ -474,11 +474,11 @@ def load_batch(
     from . import _api, colmap, nerf_batch
     from ._io import Source, read_text
 
-    p = Path(path)
+    p = check_path(path)
     chosen = None if format is None else check_choice(format, "format", _api.FORMATS)
-    if chosen in (None, "colmap") and colmap.claims(p):
-        return colmap.load_batch(p, image_size)
     size = _api._image_size(image_size)
+    if chosen in (None, "colmap") and colmap.claims(p):
+        return colmap.load_batch(p, size)
     if (binary := _api._binary_module(p, chosen)) is not None:  # .npy: LLFF, an intrinsics table
         if hasattr(binary, "read_batch_file"):
             return binary.read_batch_file(p, Source(p), size)

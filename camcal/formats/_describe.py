@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import check_instance
 from ._record import Camera
 
 __all__ = ["camera_centres", "describe"]
@@ -38,6 +39,7 @@ def describe(camera: Camera) -> dict[str, Any]:
     >>> round(info["fov_horizontal_deg"], 4), info["principal_point_offset"]
     (65.2385, [0.0, 0.0])
     """
+    check_instance(camera, Camera, "camera")
     K = camera.intrinsics
     width, height = int(K.width), int(K.height)
     fx, fy, cx, cy, skew = (float(v) for v in (K.fx, K.fy, K.cx, K.cy, K.skew))

@@ -12,7 +12,16 @@ from typing import Any
 import numpy as np
 
 from .._backend import Array
-from .._checks import check_choice, check_instance, check_rotation, check_scene_bounds, check_shape, excerpt
+from .._checks import (
+    check_choice,
+    check_finite,
+    check_instance,
+    check_rotation,
+    check_scene_bounds,
+    check_shape,
+    excerpt,
+    real_array,
+)
 from ..conventions import ClipSpace
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
@@ -126,6 +135,10 @@ class Distortion:
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", check_choice(self.model, "distortion model", tuple(DISTORTION_MODELS)))
         names = DISTORTION_MODELS[self.model]
+        if isinstance(self.coefficients, str) or not hasattr(self.coefficients, "__len__"):
+            raise CamcalError(
+                f"distortion coefficients must be a sequence of numbers; got {excerpt(self.coefficients)}"
+            )
         values = list(self.coefficients)
         if self.model == "plumb_bob" and len(values) == 4:
             values.append(0.0)
@@ -206,10 +219,17 @@ class Camera:
             object.__setattr__(self, "translation", _frozen_array(self.translation, (3,), "translation"))
         if self.name is not None:
             check_name(self.name)
+        if self.source_format is not None:
+            from ._api import FORMATS
+
+            object.__setattr__(self, "source_format", check_choice(self.source_format, "source_format", FORMATS))
         if (self.near is None) != (self.far is None):
             raise CamcalError("near and far must be given together (or neither)")
         if self.near is not None:
             near, far = check_scene_bounds(self.near, self.far)
+            for name, value in (("near", near), ("far", far)):
+                if value.ndim:
+                    raise CamcalError(f"a Camera's {name} is one number; got {name} = {excerpt(getattr(self, name))}")
             object.__setattr__(self, "near", float(near))
             object.__setattr__(self, "far", float(far))
 
@@ -278,13 +298,9 @@ def read_only(array: np.ndarray) -> np.ndarray:
 
 
 def _frozen_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
-    try:
-        array = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise CamcalError(f"{name} must be an array of numbers; got {excerpt(value)}") from None
+    array = real_array(value, name).copy()
     check_shape(array, shape, name, batched=False)
-    if not np.all(np.isfinite(array)):
-        raise CamcalError(f"{name} must be finite; got {array.tolist()}")
+    check_finite(np, array, name)
     return read_only(array)
 
 
@@ -297,7 +313,12 @@ def camera_records(cameras: Camera | Sequence[Camera], empty: str) -> list[Camer
     ...
     camcal.errors.CamcalError: no cameras to write
     """
-    records = [cameras] if isinstance(cameras, Camera) else list(cameras)
+    try:
+        records = [cameras] if isinstance(cameras, Camera) else list(cameras)
+    except TypeError:  # not iterable
+        raise CamcalError(
+            f"cameras must be a camcal.Camera or a sequence of them; got {type(cameras).__name__}"
+        ) from None
     if not records:
         raise CamcalError(empty)
     for index, record in enumerate(records):
@@ -320,6 +341,8 @@ def warn_distortion_ignored(camera: Camera, target: str = "a projection matrix",
     >>> caught[0].category.__name__
     'DistortionIgnoredWarning'
     """
+    check_instance(camera, Camera, "camera")
+    check_instance(target, str, "target")
     if not camera.is_distorted:
         return
     assert camera.distortion is not None

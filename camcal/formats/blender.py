@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import check_integer, check_positive_scalar, check_scalar
+from .._checks import check_instance, check_integer, check_intrinsics, check_positive_scalar, check_scalar
 from ..errors import CamcalError
 from ..intrinsics import Intrinsics
 from ..poses import pose_from_extrinsics
@@ -128,6 +128,7 @@ def intrinsics_from_blender(camera: BlenderCamera) -> Intrinsics:
     >>> K.fx, K.cx, K.cy
     (2666.6666666666665, 959.5, 539.5)
     """
+    check_instance(camera, BlenderCamera, "camera")
     width, height = camera.render_size
     ycor = camera.pixel_aspect_y / camera.pixel_aspect_x
     fit = _fitted(camera.sensor_fit, camera.pixel_aspect_x * width, camera.pixel_aspect_y * height)
@@ -167,6 +168,9 @@ def blender_from_intrinsics(
     >>> round(blender_from_intrinsics(K).lens, 12)
     50.0
     """
+    check_intrinsics(K)
+    sensor_width = check_positive_scalar(sensor_width, "sensor_width", "be a positive finite number of millimetres")
+    sensor_height = check_positive_scalar(sensor_height, "sensor_height", "be a positive finite number of millimetres")
     if K.batch_shape != ():
         raise CamcalError(f"blender_from_intrinsics takes one camera; got batch shape {K.batch_shape}")
     if K.skew != 0:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import check_integer
+from .._checks import check_integer, check_path
 from ._io import MAX_FILE_BYTES, Source, read_text
 
 __all__ = ["SparsePoints", "load_colmap_points", "points_beside"]
@@ -141,7 +141,7 @@ def load_colmap_points(path: str | os.PathLike[str]) -> SparsePoints:
     >>> points.xyz.tolist(), points.rgb.tolist(), points.ids.tolist()
     ([[1.5, -2.0, 3.0]], [[255, 128, 0]], [7])
     """
-    p = Path(path)
+    p = check_path(path)
     if not p.is_file():
         Source(p).fail(None, "no such file" if not p.exists() else "is not a file")
     return _read_binary_points(p) if p.suffix.lower() == ".bin" else _read_text_points(p)
