@@ -255,10 +255,7 @@ def check_scene_bounds(near: Any, far: Any) -> tuple[np.ndarray, np.ndarray]:
     ...
     camcal.errors.CamcalError: far must be finite (a scene's depth bound); got far[1] = inf
     """
-    given = {"near": near, "far": far}
-    for name, value in given.items():
-        check_number_dtype(np.asarray(value).dtype, name, value)
-    near, far = (np.asarray(v, dtype=np.float64) for v in given.values())
+    near, far = real_array(near, "near"), real_array(far, "far")
     check_near_far(np, near, far)
     check_rule(np, far < math.inf, far, "far", "be finite (a scene's depth bound)")
     return near, far
@@ -636,7 +633,8 @@ def _refuse_rotation(xp: Any, name: str, bad: Any, values: Any, why: Callable[[f
     """Raise "``name``[i] is not a rotation: ``why(values[i])``" for the first batch element i
     that is ``bad``, if any."""
     if bool(xp.any(bad)):
-        value = float(values[_local_index(xp, bad)])
+        picked = values[_local_index(xp, bad)]
+        value = float(picked.item() if hasattr(picked, "item") else picked)
         raise CamcalError(f"{indexed(name, first_index(xp, bad))} is not a rotation: {why(value)}")
 
 

@@ -210,6 +210,7 @@ def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, *, api: str | C
     if any(map(is_dask, (ndc_depth, near, far))):
         return _lazy(distance_from_ndc_depth, [ndc_depth, near, far], api=space)
     xp, (z, n, f) = coerce([ndc_depth, near, far], ["ndc_depth", "near", "far"])
+    check_broadcast([z, n, f], ["ndc_depth", "near", "far"])
     check_near_far(xp, n, f)
     low = -1.0 if space.depth_range == "negative_one_to_one" else 0.0
     check_rule(

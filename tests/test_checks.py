@@ -367,3 +367,21 @@ def test_torch_poses_convert_without_a_warning():
         a = camcal.view_projection_from_camera(K, torch.eye(3, dtype=torch.float64), torch.zeros(2, 3, dtype=torch.float64), 1.0, 3.0)
         b = camcal.view_projection_from_camera(K, np.eye(3), np.zeros((2, 3)), 1.0, 3.0)
     np.testing.assert_array_equal(a.numpy(), b)
+
+
+def test_torch_arguments_are_read_like_numpy_ones():
+    """A tensor that requires grad, a 0-d tensor where a sequence belongs and an empty batch
+    of planes get the same CamcalError as their numpy twins (they were a RuntimeError, a
+    TypeError or a UserWarning)."""
+    torch = pytest.importorskip("torch")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(camcal.CamcalError, match="^R is not a rotation"):
+            camcal.camera_projection_from_intrinsics(K, torch.zeros(3, 3, dtype=torch.float64, requires_grad=True),
+                                                     torch.zeros(3, dtype=torch.float64))
+        with pytest.raises(camcal.CamcalError, match="^a Camera's near is one number"):
+            Camera(K, near=torch.ones(2, requires_grad=True), far=torch.full((2,), 2.0))
+        with pytest.raises(camcal.CamcalError, match="^distortion coefficients must be a sequence of numbers"):
+            camcal.Distortion("plumb_bob", torch.tensor(0.5))
+        with pytest.raises(camcal.CamcalError, match=r"^near \(batch shape \(0,\)\) does not broadcast"):
+            camcal.distance_from_ndc_depth(torch.zeros(2, dtype=torch.float64), torch.zeros(0), 3.0)

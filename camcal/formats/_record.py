@@ -135,11 +135,13 @@ class Distortion:
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", check_choice(self.model, "distortion model", tuple(DISTORTION_MODELS)))
         names = DISTORTION_MODELS[self.model]
-        if isinstance(self.coefficients, str) or not hasattr(self.coefficients, "__len__"):
-            raise CamcalError(
-                f"distortion coefficients must be a sequence of numbers; got {excerpt(self.coefficients)}"
-            )
-        values = list(self.coefficients)
+        try:
+            values = None if isinstance(self.coefficients, str) else list(self.coefficients)
+        except TypeError:  # None, a number, a 0-d array
+            values = None
+        if values is None:
+            got = excerpt(self.coefficients)
+            raise CamcalError(f"distortion coefficients must be a sequence of numbers; got {got}")
         if self.model == "plumb_bob" and len(values) == 4:
             values.append(0.0)
         if len(values) != len(names):
