@@ -173,6 +173,8 @@ def coerce(values: Sequence[object], names: Sequence[str], *, keep_integers: boo
         if keep_integers and xp is np and dtype == np.float64 and host.ndim and host.dtype.kind in "iu":
             arrays.append(host)
             continue
+        if xp is not np and not host.flags.writeable:  # a frozen record's array: torch wants its own
+            host = host.copy()
         arrays.append(xp.asarray(host, dtype=dtype, device=device))
     return xp, arrays
 

@@ -26,6 +26,16 @@ HANDEDNESS: tuple[str, ...] = ("right", "left")
 ORIGINS: tuple[str, ...] = ("bottom_left", "top_left")
 
 
+def _in_range(value: Any, name: str, low: float, what: str) -> Any:
+    """``value`` (a number or a numpy or torch array of real numbers) when it lies in
+    [``low``, 1] everywhere; a Python number stays one."""
+    from ._backend import as_python, coerce
+
+    xp, (array,) = coerce([value], [name])
+    check_rule(xp, (array >= low) & (array <= 1), array, name, f"lie within [{low:g}, 1] ({what})")
+    return as_python(array)
+
+
 @dataclass(frozen=True)
 class ClipSpace:
     """Where a projection matrix sends the camera's view volume.
@@ -87,20 +97,31 @@ class ClipSpace:
 
     def window_depth_from_ndc(self, ndc_depth: Any) -> Any:
         """Window (depth-buffer) value of NDC z under glDepthRange's default [0, 1]:
-        (z + 1)/2 for the [-1, 1] range, z itself for [0, 1]. Works on numbers and arrays.
+        (z + 1)/2 for the [-1, 1] range, z itself for [0, 1]. Numbers and arrays (numpy or
+        torch) within the NDC depth range; anything else is a :class:`CamcalError`.
 
         >>> clip_space("opengl").window_depth_from_ndc(0.0)
         0.5
         """
-        return (ndc_depth + 1.0) / 2.0 if self.depth_range == "negative_one_to_one" else ndc_depth + 0.0
+        low = min(self.ndc_depth_near_far)
+        return self._window(_in_range(ndc_depth, "ndc_depth", low, f"the NDC depth range {self.depth_range}"))
 
     def ndc_depth_from_window(self, window_depth: Any) -> Any:
-        """NDC z of a window (depth-buffer) value: the inverse of :meth:`window_depth_from_ndc`.
+        """NDC z of a window (depth-buffer) value in [0, 1]: the inverse of
+        :meth:`window_depth_from_ndc`.
 
         >>> clip_space("opengl").ndc_depth_from_window(0.5)
         0.0
         """
-        return 2.0 * window_depth - 1.0 if self.depth_range == "negative_one_to_one" else window_depth + 0.0
+        return self._ndc(_in_range(window_depth, "window_depth", 0.0, "the depth buffer's range"))
+
+    def _window(self, z: Any) -> Any:
+        """:meth:`window_depth_from_ndc` of values already checked (camcal's depth kernels)."""
+        return (z + 1.0) / 2.0 if self.depth_range == "negative_one_to_one" else z + 0.0
+
+    def _ndc(self, w: Any) -> Any:
+        """:meth:`ndc_depth_from_window` of values already checked (camcal's depth kernels)."""
+        return 2.0 * w - 1.0 if self.depth_range == "negative_one_to_one" else w + 0.0
 
     @property
     def name(self) -> str:

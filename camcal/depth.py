@@ -189,9 +189,7 @@ def ndc_depth_from_distance(distance: Any, near: Any, far: Any, *, api: str | Cl
     >>> ndc_depth_from_distance([1.0, 2.0, 4.0], near=1.0, far=4.0)
     array([-1.        ,  0.33333333,  1.        ])
     """
-    return _of_window(
-        ndc_depth_from_distance, distance, near, far, api, False, lambda xp, w, space: space.ndc_depth_from_window(w)
-    )
+    return _of_window(ndc_depth_from_distance, distance, near, far, api, False, lambda xp, w, space: space._ndc(w))
 
 
 def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, *, api: str | ClipSpace = "opengl") -> Array:
@@ -216,7 +214,7 @@ def distance_from_ndc_depth(ndc_depth: Any, near: Any, far: Any, *, api: str | C
     check_rule(
         xp, (z >= low) & (z <= 1), z, "ndc_depth", f"lie within [{low:g}, 1] (the NDC depth range {space.depth_range})"
     )
-    return as_python(_distance(xp, space.window_depth_from_ndc(z), n, f, space.reversed_z))
+    return as_python(_distance(xp, space._window(z), n, f, space.reversed_z))
 
 
 def depth_buffer_from_distance(distance: Any, near: Any, far: Any, *, api: str | ClipSpace = "opengl") -> Array:

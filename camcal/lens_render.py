@@ -27,10 +27,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from ._checks import check_choice, check_flag, check_planes, check_scalar
+from ._checks import check_choice, check_flag, check_integer, check_planes, check_scalar
 from .conventions import ClipSpace, clip_space
 from .depth import distance_from_depth_buffer
 from .errors import CamcalError
@@ -77,6 +78,22 @@ CUBE_FACES: dict[str, np.ndarray] = {
 }
 """Cube face name → its rotation R (face frame from the OpenCV camera frame, q = R r); each
 face is an OpenCV camera looking down the named camera axis."""
+
+
+def _host(image: Any, name: str) -> np.ndarray:
+    """One image as a numpy array of numbers or booleans (a torch tensor copied to the host)."""
+    array = np.asarray(image.detach().cpu().numpy() if hasattr(image, "detach") else image)
+    if array.dtype.kind not in "biuf" or array.ndim < 2:
+        what = f"dtype {array.dtype}" if array.dtype.kind not in "biuf" else f"shape {array.shape}"
+        raise CamcalError(f"{name} must be an (H, W, ...) array of numbers (or one per face); got {what}")
+    return array
+
+
+def _numbers(atlas: np.ndarray, name: str) -> np.ndarray:
+    """A depth atlas as float64: numbers, not booleans."""
+    if atlas.dtype.kind == "b":
+        raise CamcalError(f"{name} must hold numbers; got a boolean image (a boolean is not a number)")
+    return np.asarray(atlas, dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,12 +159,14 @@ class DistortedRender:
 
     def face_projection(self, index: int) -> np.ndarray:
         """``projection @ faces[index].view``: the clip-from-camera-eye matrix of one face."""
+        index = check_integer(index, "index", 0, len(self.faces) - 1)
         return np.asarray(self.projection @ self.faces[index].view)
 
-    def atlas(self, images: np.ndarray | Sequence[np.ndarray]) -> np.ndarray:
-        """The face images stacked top to bottom (one image passes through), checked for size."""
+    def atlas(self, images: np.ndarray | Sequence[np.ndarray], *, name: str = "image") -> np.ndarray:
+        """The face images stacked top to bottom (one image passes through), checked for size
+        and for holding numbers (numpy or torch; booleans too, as a mask)."""
         width, height = self.render_size
-        stack = [np.asarray(images)] if isinstance(images, np.ndarray) else [np.asarray(i) for i in images]
+        stack = [_host(images, name)] if not isinstance(images, list | tuple) else [_host(i, name) for i in images]
         if len(stack) == 1 and stack[0].shape[:2] == (height * len(self.faces), width):
             return stack[0]
         if len(stack) != len(self.faces) or any(i.shape[:2] != (height, width) for i in stack):
@@ -181,8 +200,10 @@ class DistortedRender:
         ``map_x``.
         """
         interpolation = check_choice(interpolation, "interpolation", ("linear", "nearest"))
+        if not (isinstance(fill, float | np.floating) and math.isnan(fill)):  # NaN: a fill like any other
+            fill = check_scalar(fill, "fill", "be a number (NaN included)", lambda v: True)
         atlas = self.atlas(image)
-        edges = None if depth is None else np.asarray(self.atlas(depth), dtype=np.float64)
+        edges = None if depth is None else _numbers(self.atlas(depth, name="depth"), "depth")
         if edges is not None and edges.shape != atlas.shape[:2]:
             raise CamcalError(f"depth must be one value per render pixel, shape {atlas.shape[:2]}; got {edges.shape}")
         rows, columns = self._map[..., 1][self.valid], self._map[..., 0][self.valid]
@@ -211,6 +232,8 @@ class DistortedRender:
                 edge = self._edges(edges).ravel()
                 broken |= edge[i00] | edge[i00 + 1] | edge[i00 + width] | edge[i00 + width + 1]
             values[broken] = nearest[broken]
+        if out_dtype == np.float32 and math.isfinite(fill) and abs(fill) > float(np.finfo(np.float32).max):
+            raise CamcalError(f"fill must fit the float32 image it fills; got fill = {fill!r}")
         out = np.full(
             (*self.valid.shape, *atlas.shape[2:]),
             0 if integer and interpolation == "nearest" else fill,
@@ -246,7 +269,7 @@ class DistortedRender:
         nearest pixel at depth edges, as :meth:`warp`); z_face = 1/(a + b w) (camcal's
         :func:`~camcal.distance_from_depth_buffer`), and along the ray r, z = z_face · r_z / (R r)_z.
         """
-        atlas = np.asarray(self.atlas(depth_buffer), dtype=np.float64)
+        atlas = _numbers(self.atlas(depth_buffer, name="depth_buffer"), "depth_buffer")
         face_z = np.asarray(
             distance_from_depth_buffer(atlas, self.near, self.far, api=self.clip_space), dtype=np.float64
         )

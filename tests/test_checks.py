@@ -385,3 +385,82 @@ def test_torch_arguments_are_read_like_numpy_ones():
             camcal.Distortion("plumb_bob", torch.tensor(0.5))
         with pytest.raises(camcal.CamcalError, match=r"^near \(batch shape \(0,\)\) does not broadcast"):
             camcal.distance_from_ndc_depth(torch.zeros(2, dtype=torch.float64), torch.zeros(0), 3.0)
+
+
+KB = camcal.Intrinsics(np.full(2, 500.0), 500.0, 319.5, 239.5, 640, 480)
+POSES = (np.tile(np.eye(3), (2, 1, 1)), np.zeros((2, 3)))
+
+
+def _batch(**fields: object) -> object:
+    from camcal.formats import CameraBatch
+
+    return CameraBatch(KB, **fields)
+
+
+def _lens_render() -> object:
+    return camcal.distorted_render(SMALL, 0.5, 50.0)
+
+
+METHOD_REFUSED = {  # a public method or constructor with one wrong argument -> its CamcalError
+    "batch ids wrap": (lambda: _batch(ids=np.array([2**64 - 1, 1], np.uint64)), r"ids must be integers in \[0, 2\^63\)"),
+    "batch ids negative": (lambda: _batch(ids=np.array([-1, 1])), r"ids must be integers in \[0, 2\^63\)"),
+    "batch source_format": (lambda: _batch(source_format=np.nan), "source_format must be one of"),
+    "batch names text": (lambda: _batch(names="ab"), r"names must be a sequence \(one entry each\); got 'ab'"),
+    "batch models text": (lambda: _batch(group_models="x"), "group_models must be a sequence"),
+    "batch distortions": (lambda: _batch(distortions=0), "distortions must be a sequence"),
+    "batch quaternions": (lambda: _batch(rotations=POSES[0], translations=POSES[1], quaternions=np.zeros((2, 4))),
+                          "quaternions must be finite and non-zero"),
+    "batch translations": (lambda: _batch(rotations=POSES[0], translations="x"), "translations must be a real number"),
+    "batch plane shape": (lambda: _batch().projection(np.ones((2, 2, 2)), 10.0),
+                          r"near must be one number or one per camera, shape \(2,\); got shape \(2, 2, 2\)"),
+    "batch group": (lambda: _batch().group(-1), r"g must be an integer in \[0, 0\]; got g = -1"),
+    "batch group type": (lambda: _batch().group("x"), r"g must be an integer in \[0, 0\]"),
+    "batch bounds mixed": (lambda: camcal.formats.CameraBatch.from_cameras([Camera(K, near=0.1, far=10.0), Camera(K)]),
+                           r"a CameraBatch holds scene bounds \(near, far\) for every camera or for none"),
+    "face": (lambda: _lens_render().face_projection(1), r"index must be an integer in \[0, 0\]; got index = 1"),
+    "warp image": (lambda: _lens_render().warp(None), r"image must be an \(H, W, ...\) array of numbers"),
+    "warp complex": (lambda: _lens_render().warp(np.zeros(tuple(reversed(_lens_render().render_size)), complex)),
+                     "image must be an .* got dtype complex128"),
+    "warp fill": (lambda: _lens_render().warp(np.zeros(tuple(reversed(_lens_render().render_size)), np.float32), fill=1e300),
+                  "fill must fit the float32 image it fills"),
+    "warp fill type": (lambda: _lens_render().warp(np.zeros(tuple(reversed(_lens_render().render_size))), fill=None),
+                       r"fill must be a number \(NaN included\)"),
+    "depth buffer bool": (lambda: _lens_render().metric_depth(np.ones(tuple(reversed(_lens_render().render_size)), bool)),
+                          "depth_buffer must hold numbers; got a boolean image"),
+    "window depth range": (lambda: camcal.clip_space("opengl").window_depth_from_ndc(5.0),
+                           r"ndc_depth must lie within \[-1, 1\]"),
+    "window depth complex": (lambda: camcal.clip_space("vulkan").ndc_depth_from_window(1 + 2j),
+                             "window_depth must be a real number"),
+    "plane pixel": (lambda: reference_plane(K, 0.1, 100.0).depth(-1e9, 0.0), r"u must lie on the reference plane, \[-16.5, 655.5\]"),
+    "plane text": (lambda: reference_plane(K, 0.1, 100.0).points("1", "2"), "u must be a real number"),
+    "plane cam": (lambda: camcal.render.ReferencePlane(None, 0.1, 10.0), "cam must be a camcal.reference.ScalarCamera"),
+    "points": (lambda: camcal.SparsePoints(None, None, None, None), "xyz must be a real number"),
+    "points lengths": (lambda: camcal.SparsePoints(np.zeros((2, 3)), np.zeros((2, 3), np.uint8), np.zeros(2), np.arange(3)),
+                       r"ids must have shape \(2,\); got shape \(3,\)"),
+    "points colours": (lambda: camcal.SparsePoints(np.zeros((2, 3)), np.full((2, 3), 300), np.zeros(2), np.arange(2)),
+                       r"rgb must be 8-bit colours in \[0, 255\]"),
+    "points seed": (lambda: camcal.SparsePoints(np.zeros((3, 3)), np.zeros((3, 3), np.uint8), np.zeros(3), np.arange(3))
+                    .subsample(2, "x"), "seed must be an integer >= 0"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(METHOD_REFUSED))
+def test_a_wrong_argument_to_a_method_is_refused_by_name(case):
+    """The methods and constructors of the public classes follow the same rules (a second
+    sweep found each of these silently accepted, wrapped, or raising another exception type)."""
+    call, message = METHOD_REFUSED[case]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(camcal.CamcalError, match=f"^{message}"):
+            call()
+
+
+def test_torch_planes_on_a_frozen_batch_convert_without_a_warning():
+    torch = pytest.importorskip("torch")
+    batch = _batch(rotations=POSES[0], translations=POSES[1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        P = batch.projection(torch.tensor(0.1, dtype=torch.float64), 10.0)
+        M = batch.view_projection(torch.tensor(0.1, dtype=torch.float64), 10.0)
+    np.testing.assert_array_equal(np.asarray(P), batch.projection(0.1, 10.0))
+    np.testing.assert_array_equal(np.asarray(M), batch.view_projection(0.1, 10.0))

@@ -20,11 +20,14 @@ from .._checks import (
     check_choice,
     check_finite,
     check_instance,
+    check_integer,
     check_path,
     check_rotation,
     check_rule,
     check_scene_bounds,
     check_shape,
+    excerpt,
+    real_array,
 )
 from ..conventions import ClipSpace
 from ..errors import CamcalError
@@ -57,12 +60,24 @@ def _batch_intrinsics(K: Any, name: str, n: int | None = None) -> Intrinsics:
 
 
 def _ids(value: Any, n: int, name: str) -> np.ndarray | None:
+    """``value`` as (n,) int64, each a whole number in [0, 2^63) (an id or an index)."""
     if value is None:
         return None
-    array = np.asarray(value)
+    array = np.asarray(value.detach().cpu().numpy() if hasattr(value, "detach") else value)
     if array.shape != (n,) or not np.issubdtype(array.dtype, np.integer):
         raise CamcalError(f"{name} must be integers of shape ({n},); got {array.dtype} of shape {array.shape}")
+    if array.size and (array.min() < 0 or array.max() > np.iinfo(np.int64).max):  # uint64 would wrap
+        bad = (array < 0) | (array > np.iinfo(np.int64).max)
+        check_rule(np, ~bad, array, name, "be integers in [0, 2^63)")
     return read_only(np.array(array, dtype=np.int64))
+
+
+def _entries(value: Any, name: str) -> tuple[Any, ...]:
+    """A sequence argument (names, distortions, models) as a tuple; text is one value, not a
+    sequence of characters, so it is refused."""
+    if isinstance(value, str) or not isinstance(value, Sequence | np.ndarray):
+        raise CamcalError(f"{name} must be a sequence (one entry each); got {excerpt(value)}")
+    return tuple(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,22 +138,21 @@ class CameraBatch:
         if (self.rotations is None) != (self.translations is None):
             raise CamcalError("rotations and translations must be given together (or neither)")
         if self.rotations is not None:
-            R = np.array(self.rotations, dtype=np.float64)
-            t = np.array(self.translations, dtype=np.float64)
+            R, t = real_array(self.rotations, "rotations"), real_array(self.translations, "translations")
             check_shape(R, (n, 3, 3), "rotations", batched=False)
             check_shape(t, (n, 3), "translations", batched=False)
             check_rotation(np, R, "rotations")
             check_finite(np, t, "translations")
             object.__setattr__(self, "rotations", read_only(R))
             object.__setattr__(self, "translations", read_only(t))
-        names = (None,) * n if self.names is None else tuple(self.names)
+        names = (None,) * n if self.names is None else _entries(self.names, "names")
         if len(names) != n:
             raise CamcalError(f"names must have {n} entries; got {len(names)}")
         bad = next((i for i, v in enumerate(names) if v is not None and not isinstance(v, str)), None)
         if bad is not None:
             raise CamcalError(f"names must be strings or None; got names[{bad}] = {names[bad]!r}")
         object.__setattr__(self, "names", names)
-        distortions = tuple(self.distortions)
+        distortions = _entries(self.distortions, "distortions")
         if not distortions:
             raise CamcalError("distortions must have one entry per camera group; got none")
         for g, d in enumerate(distortions):
@@ -157,13 +171,17 @@ class CameraBatch:
         object.__setattr__(self, "groups", read_only(groups))
         object.__setattr__(self, "ids", _ids(self.ids, n, "ids"))
         if self.quaternions is not None:
-            q = np.array(self.quaternions, dtype=np.float64)
+            q = real_array(self.quaternions, "quaternions")
             check_shape(q, (n, 4), "quaternions", batched=False)
+            norm2 = np.sum(q * q, axis=-1)
+            check_rule(
+                np, np.isfinite(norm2) & (norm2 > 0), norm2, "quaternions", "be finite and non-zero (squared norm)"
+            )
             if self.rotations is None:
                 raise CamcalError("quaternions must come with rotations")
             object.__setattr__(self, "quaternions", read_only(q))
         if self.group_models is not None:
-            models = tuple(self.group_models)
+            models = _entries(self.group_models, "group_models")
             if len(models) != len(distortions) or not all(isinstance(m, str) for m in models):
                 raise CamcalError(f"group_models must be {len(distortions)} model names; got {models!r}")
             object.__setattr__(self, "group_models", models)
@@ -174,6 +192,10 @@ class CameraBatch:
             )
             if np.asarray(self.group_intrinsics.fx).shape != (len(distortions),):
                 raise CamcalError(f"group_intrinsics must have batch shape ({len(distortions)},)")
+        if self.source_format is not None:
+            from ._api import FORMATS
+
+            object.__setattr__(self, "source_format", check_choice(self.source_format, "source_format", FORMATS))
         self._check_bounds(n)
 
     def _check_bounds(self, n: int) -> None:
@@ -181,7 +203,7 @@ class CameraBatch:
             raise CamcalError("near and far must be given together (or neither)")
         if self.near is None:
             return
-        near, far = np.array(self.near), np.array(self.far)  # copies: the record's own
+        near, far = real_array(self.near, "near"), real_array(self.far, "far")  # copies: the batch's own
         check_shape(near, (n,), "near", batched=False)
         check_shape(far, (n,), "far", batched=False)
         near, far = check_scene_bounds(near, far)
@@ -231,7 +253,14 @@ class CameraBatch:
         R = np.stack([c.rotation for c in records]) if posed[0] else None  # type: ignore[misc]
         t = np.stack([c.translation for c in records]) if posed[0] else None  # type: ignore[misc]
         formats = {c.source_format for c in records}
-        bounded = all(c.near is not None for c in records)
+        bounded = [c.near is not None for c in records]
+        if any(bounded) and not all(bounded):
+            i = bounded.index(not bounded[0])
+            first, other = ("has them", "has none") if bounded[0] else ("has none", "has them")
+            raise CamcalError(
+                "a CameraBatch holds scene bounds (near, far) for every camera or for none; "
+                f"cameras[0] {first} and cameras[{i}] {other}"
+            )
         return cls(
             K,
             R,
@@ -240,8 +269,8 @@ class CameraBatch:
             tuple(distortions),
             np.array(groups),
             source_format=formats.pop() if len(formats) == 1 else None,
-            near=np.array([c.near for c in records]) if bounded else None,
-            far=np.array([c.far for c in records]) if bounded else None,
+            near=np.array([c.near for c in records]) if bounded[0] else None,
+            far=np.array([c.far for c in records]) if bounded[0] else None,
         )
 
     # -- records -----------------------------------------------------------------------------
@@ -256,6 +285,7 @@ class CameraBatch:
 
     def group(self, g: int) -> Camera:
         """The unposed record of camera group ``g`` (named ``"camera <ID>"`` with group ids)."""
+        g = check_integer(g, "g", 0, len(self.distortions) - 1)
         if self.group_intrinsics is not None:
             K, i = self.group_intrinsics, g
         else:
@@ -315,8 +345,8 @@ class CameraBatch:
             return self._record(i % n)
         try:
             chosen = np.arange(n)[index]
-        except (IndexError, TypeError, ValueError) as error:
-            raise CamcalError(f"cannot index a batch of {n} cameras with {index!r}: {error}") from None
+        except (IndexError, TypeError, ValueError, RuntimeError) as error:
+            raise CamcalError(f"cannot index a batch of {n} cameras with {excerpt(index)}: {error}") from None
         assert self.names is not None
         if chosen.ndim != 1:
             raise CamcalError(f"indexing a batch must give a 1-D selection; got shape {chosen.shape}")
@@ -409,12 +439,21 @@ class CameraBatch:
                 stacklevel=stacklevel,
             )
 
+    def _check_planes(self, near: Any, far: Any) -> None:
+        """``near`` and ``far`` are each one number or one per camera."""
+        n = len(self)
+        for name, value in (("near", near), ("far", far)):
+            shape = tuple(value.shape) if hasattr(value, "shape") else np.shape(value)
+            if shape not in ((), (n,)):
+                raise CamcalError(f"{name} must be one number or one per camera, shape ({n},); got shape {shape}")
+
     def projection(self, near: Any, far: Any, *, api: str | ClipSpace = "opengl") -> np.ndarray:
         """Render projection matrices of every camera, shape (N, 4, 4)
         (:func:`camcal.projection_from_intrinsics`, OpenCV pixel convention); ``near``, ``far``
         scalars or (N,) arrays. Warns :class:`DistortionIgnoredWarning` once, with the count of
         distorted cameras. For ``api="opengl"`` the near and far clip planes correspond to NDC
         z of -1 and +1 respectively (OpenGL clip volume definition)."""
+        self._check_planes(near, far)
         self._warn_distortion()
         return np.asarray(projection_from_intrinsics(self.intrinsics, near, far, pixel_convention="opencv", api=api))
 
@@ -423,6 +462,7 @@ class CameraBatch:
         warns as :meth:`projection` does; :class:`CamcalError` for a batch without poses."""
         if self.rotations is None or self.translations is None:  # given together (__post_init__)
             raise CamcalError("the batch has no poses (rotations, translations) for view matrices")
+        self._check_planes(near, far)
         self._warn_distortion()
         return np.asarray(
             view_projection_from_camera(

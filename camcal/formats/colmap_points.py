@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import check_integer, check_path
+from .._checks import check_finite, check_integer, check_path, check_rule, check_shape, real_array
+from ..errors import CamcalError
 from ._io import MAX_FILE_BYTES, Source, read_text
 
 __all__ = ["SparsePoints", "load_colmap_points", "points_beside"]
@@ -43,6 +44,22 @@ class SparsePoints:
     error: np.ndarray
     ids: np.ndarray
 
+    def __post_init__(self) -> None:
+        xyz = real_array(self.xyz, "xyz")
+        check_shape(xyz, (None, 3), "xyz", batched=False)
+        check_finite(np, xyz, "xyz")
+        n = len(xyz)
+        error = real_array(self.error, "error")
+        check_shape(error, (n,), "error", batched=False)
+        rgb, ids = np.asarray(self.rgb), np.asarray(self.ids)
+        for array, name, tail in ((rgb, "rgb", (n, 3)), (ids, "ids", (n,))):
+            if not np.issubdtype(array.dtype, np.integer):
+                raise CamcalError(f"{name} must be integers; got dtype {array.dtype}")
+            check_shape(array, tail, name, batched=False)
+        check_rule(np, (rgb >= 0) & (rgb <= 255), rgb, "rgb", "be 8-bit colours in [0, 255]")
+        for name, value in (("xyz", xyz), ("rgb", rgb.astype(np.uint8)), ("error", error), ("ids", ids)):
+            object.__setattr__(self, name, value)
+
     def __len__(self) -> int:
         return int(self.xyz.shape[0])
 
@@ -50,6 +67,7 @@ class SparsePoints:
         """At most ``count`` of the points, drawn without replacement (the same for a seed),
         in their original order; all of them when there are no more than ``count``."""
         count = check_integer(count, "count", 0)
+        seed = check_integer(seed, "seed", 0)
         if len(self) <= count:
             return self
         keep = np.sort(np.random.default_rng(seed).choice(len(self), size=count, replace=False))

@@ -19,7 +19,15 @@ from typing import Any, TypedDict
 
 import numpy as np
 
-from .._checks import check_integer, check_near_far, check_planes
+from .._checks import (
+    check_broadcast,
+    check_instance,
+    check_integer,
+    check_near_far,
+    check_planes,
+    check_rule,
+    real_array,
+)
 from ..conventions import ClipSpace, clip_space
 from ..intrinsics import Intrinsics
 from ..poses import eye_from_opencv
@@ -61,6 +69,7 @@ class ReferencePlane:
     """The reference plane of one camera between near and far (module docstring)."""
 
     def __init__(self, cam: ScalarCamera, near: float, far: float):
+        check_instance(cam, ScalarCamera, "cam")
         self.cam = cam
         self.near, self.far = check_planes(near, far)
         nearest, farthest = scene_depths(self.near, self.far)
@@ -70,10 +79,21 @@ class ReferencePlane:
         self.v0, self.v1 = lo - m, lo + cam.height + m
 
     def inverse_depth(self, u: Any, v: Any) -> np.ndarray:
-        """1/z of the plane on the ray through pixel (u, v), affine in u and v."""
-        s = (np.asarray(u, dtype=np.float64) - self.u0) / (self.u1 - self.u0)
-        t = (np.asarray(v, dtype=np.float64) - self.v0) / (self.v1 - self.v0)
+        """1/z of the plane on the ray through pixel (u, v), affine in u and v; (u, v) lie
+        on the plane's extent, :data:`SCENE_MARGIN_PX` past every image border."""
+        u, v = self._pixels(u, v)
+        s = (u - self.u0) / (self.u1 - self.u0)
+        t = (v - self.v0) / (self.v1 - self.v0)
         return self.q_far + (self.q_near - self.q_far) * (0.35 * s + 0.65 * t)
+
+    def _pixels(self, u: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``u``, ``v`` as float64 arrays that broadcast, within the plane's extent."""
+        u, v = real_array(u, "u"), real_array(v, "v")
+        check_broadcast([u, v], ["u", "v"])
+        for value, name, low, high in ((u, "u", self.u0, self.u1), (v, "v", self.v0, self.v1)):
+            ok = (value >= low) & (value <= high)  # False for NaN
+            check_rule(np, ok, value, name, f"lie on the reference plane, [{low:g}, {high:g}]")
+        return u, v
 
     def depth(self, u: Any, v: Any) -> np.ndarray:
         """z of the plane on the ray through pixel (u, v)."""
@@ -81,6 +101,7 @@ class ReferencePlane:
 
     def points(self, u: Any, v: Any) -> np.ndarray:
         """(..., 3) OpenCV camera-frame points of the plane on the rays through pixels (u, v)."""
+        u, v = self._pixels(u, v)
         return camera_points(self.cam, u, v, self.depth(u, v))
 
     def mesh(self, subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray]:

@@ -218,7 +218,7 @@ def test_constructor_checks_name_the_element():
     ([0.5, 1.0], [2.0, 0.5], r"far must be greater than near .*; got far\[1\] = 0\.5"),
     ([0.5, 1.0], [np.inf, 3.0], r"far must be finite \(a scene's depth bound\); got far\[0\] = inf"),
     ([0.5, np.nan], [2.0, 3.0], r"near must be positive and finite; got near\[1\] = nan"),
-    ([True, True], [2.0, 3.0], r"near must be a number; got array\(\[ True, True\]\) \(a boolean is not a number\)"),
+    ([True, True], [2.0, 3.0], r"near must be a number; got \[True, True\] \(a boolean is not a number\)"),
 ])
 def test_scene_bounds_follow_one_rule_in_records_and_batches(near, far, message):
     """0 < near < far < inf and numbers (a boolean is not one), named by element in a batch
