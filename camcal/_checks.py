@@ -18,6 +18,7 @@ namespaces (numpy or array-api-compat's torch).
 from __future__ import annotations
 
 import contextlib
+import errno
 import math
 import operator
 import os
@@ -295,9 +296,16 @@ def check_path(value: object, name: str = "path") -> Path:
     ...
     camcal.errors.CamcalError: path must be a file name (a str or an os.PathLike); got NoneType
     """
-    if isinstance(value, str | os.PathLike):
-        return Path(value)
-    raise CamcalError(f"{name} must be a file name (a str or an os.PathLike); got {type(value).__name__}")
+    if not isinstance(value, str | os.PathLike):
+        raise CamcalError(f"{name} must be a file name (a str or an os.PathLike); got {type(value).__name__}")
+    try:
+        os.stat(value)
+    except OSError as error:  # a missing file is for the caller to judge; a name too long is not a name
+        if error.errno == errno.ENAMETOOLONG:
+            raise CamcalError(f"{excerpt(os.fspath(value))}: the file name is too long for the file system") from None
+    except ValueError:  # an embedded NUL byte
+        raise CamcalError(f"{name} must not contain a NUL character; got {excerpt(os.fspath(value))}") from None
+    return Path(value)
 
 
 def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) -> tuple[int, int]:
@@ -315,7 +323,8 @@ def check_image_size(value: Any, name: str = "size", *, largest: int = 65536) ->
     for side, given in (("width", width), ("height", height)):
         number = _integer(given)
         if number is None or not 1 <= number <= largest:
-            raise CamcalError(f"{name} {side} must be a whole number of pixels in [1, {largest}]; got {excerpt(given)}")
+            rule = f"be (width, height), whole numbers of pixels in [1, {largest}]"
+            raise CamcalError(f"{name} must {rule}; got {side} = {excerpt(given)}")
         sides.append(number)
     return sides[0], sides[1]
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from ._backend import reciprocal
 from ._checks import check_near_far, rotation_tolerance, rotations_plainly_valid
-from ._perspective import _ZEROS, depth_row, far_slack
+from ._perspective import _ZEROS, check_depth_terms, depth_row, far_slack
 from .conventions import ClipSpace
 
 __all__ = ["BlockCamera", "flat", "matrix_terms_into", "plane_terms", "projection_into", "view_projection_into"]
@@ -86,8 +86,13 @@ def plane_terms(n: np.ndarray, f: np.ndarray, space: ClipSpace) -> tuple[Float, 
     z_near, z_far = space.ndc_depth_near_far
     if f.size and f.max() < math.inf:  # every far plane finite: depth_terms as they are
         span = f - n
-        return (z_far * f - z_near * n) / span, (z_near - z_far) * f * n / span
-    return depth_row(np, n, f, space)
+        with np.errstate(over="ignore"):  # f n past float64's range: refused by name below
+            a, b = (z_far * f - z_near * n) / span, (z_near - z_far) * f * n / span
+        if not np.isfinite(b).all():
+            check_depth_terms(np, b, f)
+        return a, b
+    with np.errstate(over="ignore", invalid="ignore"):
+        return depth_row(np, n, f, space)
 
 
 def shared_plane_terms(arrays: list[Any], space: ClipSpace) -> tuple[tuple[Float, Float] | None, np.dtype]:

@@ -85,9 +85,26 @@ def depth_row(xp: Any, near: Array, far: Array, space: ClipSpace) -> tuple[Array
     z_near, z_far = space.ndc_depth_near_far
     finite = xp.isfinite(far)
     f = xp.where(finite, far, 2.0 * near)  # any finite stand-in: keeps NaN out of gradients
-    a, b = depth_terms(near, f, z_near, z_far)
-    a_inf, b_inf = infinite_depth_terms(near, z_near, z_far)
-    return xp.where(finite, a, a_inf), xp.where(finite, b, b_inf)
+    with np.errstate(over="ignore"):  # f n past float64's range: refused by name below
+        a, b = depth_terms(near, f, z_near, z_far)
+        a_inf, b_inf = infinite_depth_terms(near, z_near, z_far)
+    a, b = xp.where(finite, a, a_inf), xp.where(finite, b, b_inf)
+    check_depth_terms(xp, b, far)
+    return a, b
+
+
+def check_depth_terms(xp: Any, b: Any, far: Any) -> None:
+    """B = (z_n - z_f) f n / (f - n) is finite: f n overflows float64 for planes such as
+    near = 1e300, far = 1e301, or far = 1e308 meant as an infinite far plane."""
+    if not bool(xp.all(xp.isfinite(b))):
+        check_rule(
+            xp,
+            xp.isfinite(b),
+            xp.broadcast_to(far, xp.broadcast_arrays(b, far)[0].shape),
+            "far",
+            "keep the depth row within float64's range with near (2 far near / (far - near) overflows; "
+            "an infinite far plane is far = inf)",
+        )
 
 
 def infinite_depth_terms(near: Any, z_near: float, z_far: float) -> tuple[Any, Any]:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from ._backend import Array, as_python, coerce
 from ._checks import check_intrinsics, check_rule, check_shape, first_index, indexed
 from .errors import CamcalError
@@ -67,6 +69,14 @@ def intrinsics_from_camera_projection(P: Any, width: Any, height: Any) -> tuple[
     xp, (P,) = coerce([P], ["P"])
     check_shape(P, (3, 4), "P")
     check_rule(xp, xp.isfinite(P), P, "P", "be finite")
+    # P and c P are the same camera: a power of two c near 1/max|M| (M the left 3x3 block) is
+    # exact and keeps a P of 1e-300 or 1e300 entries inside float64's range through the
+    # factorisation
+    largest = xp.max(xp.abs(P[..., :3]), axis=(-2, -1))
+    exponent = xp.where(largest > 0, xp.round(xp.log2(xp.where(largest > 0, largest, 1.0))), 0.0)
+    with np.errstate(over="ignore"):
+        P = P * (2.0 ** (-exponent))[..., None, None]
+    check_rule(xp, xp.isfinite(P), P, "P", "have a translation column within float64's range of its 3x3 block")
     M = P[..., :3]
     singular = xp.linalg.svdvals(M)
     degenerate = ~(singular[..., 2] > _RANK_TOLERANCE * singular[..., 0])

@@ -152,6 +152,8 @@ def scalar_perspective(
         a, b = (z_far * f - z_near * n) / (f - n), (z_near - z_far) * f * n / (f - n)
     else:
         a, b = z_far, (z_near - z_far) * n
+    if not b > -_INF:  # f n (or 2 n) past float64's range: the array path refuses it by name
+        return None
     return (  # 2.0 for camera_terms' 2: the same product, without an int operand
         2.0 * fx / w,
         (0.0 - 2.0 * s) / w,

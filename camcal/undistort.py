@@ -81,8 +81,8 @@ def undistort_camera(camera: Camera, *, alpha: float = 0.0, size: tuple[int, int
         if not (np.all(np.isfinite(matrix)) and matrix[0, 0] > 0 and matrix[1, 1] > 0):
             raise CamcalError(
                 f"OpenCV found no undistorted camera for this {lens.model} lens (new camera matrix "
-                f"{matrix.tolist()}): the distortion folds inside the image; use distorted_render, "
-                "which marks the pixels the lens cannot invert"
+                f"{matrix.tolist()}): the distortion folds inside the image; use camcal.distorted_render "
+                "(camcal distort-map), which marks the pixels the lens cannot invert"
             )
         new = Intrinsics.from_matrix(matrix, width, height)
     return Camera(new, None, camera.rotation, camera.translation, camera.name, camera.source_format)

@@ -89,6 +89,11 @@ def synthetic_points(
     lo = cam.offset - 0.5
     w, h = cam.width, cam.height
     deepest = far if math.isfinite(far) else near * INFINITE_FAR_SPAN
+    if not math.isfinite(deepest):
+        raise CamcalError(
+            f"near = {near!r} is too large for an infinite far plane: the points reach "
+            f"{INFINITE_FAR_SPAN:g} x near, past float64's range"
+        )
     log_near, log_far = math.log(near), math.log(deepest)
     inset = min(1e-6, (log_far - log_near) / 4)  # relative depth inset of the corners
     log_near, log_far = log_near + inset, log_far - inset

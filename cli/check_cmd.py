@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 from camcal.errors import CamcalError
@@ -34,7 +35,14 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--fix", action="store_true", help="write the cameras with each finding's fixing reading applied to -o OUT"
     )
-    parser.add_argument("-o", "--output", metavar="OUT", help="file --fix writes (format from its name, or --to)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=options.file_name,
+        metavar="OUT",
+        help="file --fix writes (format from its name, or --to)",
+    )
+    parser.add_argument("--force", action="store_true", help="with --fix: replace OUT if it exists")
     options.add_format_out(parser, WRITABLE_FORMATS, "format --fix writes (default: OUT's name, else FILE's)")
     options.add_file_source(parser, FORMATS)
     parser.set_defaults(run=run)
@@ -107,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
         raise CamcalError("--fix and -o OUT go together (--fix writes the corrected cameras to OUT)")
     if args.to is not None and not args.fix:
         raise CamcalError("--to names the format --fix writes; it needs --fix -o OUT")
+    if args.output is not None and Path(args.output).is_file() and not args.force:
+        raise CamcalError(f"{args.output}: exists; pass --force to replace it")
     try:
         format_name, cameras, points = load_dataset(args)
     except CamcalError as error:

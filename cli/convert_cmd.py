@@ -25,7 +25,11 @@ def register(subparsers: Any) -> None:
     parser.add_argument("input", metavar="INPUT", help="calibration file to read")
     options.add_format_out(parser, WRITABLE_FORMATS, "format to write", required=True)
     parser.add_argument(
-        "-o", "--output", metavar="OUTPUT", help="file to write, or a COLMAP model folder (default: stdout)"
+        "-o",
+        "--output",
+        type=options.file_name,
+        metavar="OUTPUT",
+        help="file to write, or a COLMAP model folder (default: stdout)",
     )
     parser.add_argument(
         "--force",

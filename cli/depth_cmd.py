@@ -33,6 +33,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "-o",
         "--output",
+        type=options.file_name,
         metavar="OUT",
         help="with --input: the distance image to write (.npy, .exr, "
         ".pfm, .tif/.tiff as float32; .png as uint16 millimetres, 0 = no depth)",

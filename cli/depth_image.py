@@ -106,7 +106,8 @@ def read_image(path: Path) -> np.ndarray:
         try:
             image = np.load(path, allow_pickle=False)
         except Exception as error:  # numpy's header parser raises ValueError, SyntaxError, tokenize.TokenError, ...
-            raise CamcalError(f"--input {path}: not a readable .npy array ({error})") from None
+            why = "it holds Python objects, not numbers" if "pickle" in str(error) else str(error)
+            raise CamcalError(f"--input {path}: not a readable .npy array of numbers ({why})") from None
     elif suffix == ".exr":
         image = _read_exr(path)
     else:

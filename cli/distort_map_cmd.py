@@ -27,7 +27,7 @@ def register(subparsers: Any) -> None:
     options.add_clip_space(parser)
     parser.add_argument(
         "--oversample",
-        type=float,
+        type=options.real,
         default=1.0,
         help="render pixels per distorted pixel step, at least, everywhere (default 1)",
     )
@@ -37,7 +37,9 @@ def register(subparsers: Any) -> None:
         default=None,
         help="force a cubemap (--cubemap) or one pinhole render (--no-cubemap); default: the cheaper",
     )
-    parser.add_argument("-o", "--output", required=True, metavar="map.npz|stmap.exr", help="map file to write")
+    parser.add_argument(
+        "-o", "--output", type=options.file_name, required=True, metavar="map.npz|stmap.exr", help="map file to write"
+    )
     options.add_file_source(parser, FORMATS)
     parser.add_argument("--name", help="the camera of that name, in a file of several")
     parser.add_argument("--json", action="store_true", help="print one strict JSON document")
@@ -103,58 +105,57 @@ def run(args: argparse.Namespace) -> int:
         raise CamcalError(
             error.problem.replace("cubemap=True", "--cubemap").replace("oversample", "--oversample")
         ) from None
-    written = _write(result, args.output)
     K = result.render_intrinsics
     camera = record.intrinsics
     kind = "cubemap" if result.is_cubemap else "pinhole"
     intrinsics = output.intrinsics_fields(K, skew=False)
+    # everything printed is formatted (and checked finite) before the file is written
     if args.json:
-        print(
-            output.dumps(
-                {
-                    "camera": {
-                        "name": record.name,
-                        "model": record.distortion.model if record.distortion else None,
-                        "width": int(camera.width),
-                        "height": int(camera.height),
-                    },
-                    "render": {
-                        "kind": kind,
-                        "intrinsics": intrinsics,
-                        "pixel_convention": "opencv",
-                        "faces": [
-                            {"name": f.name, "view": output.rows(f.view), "atlas_row": f.rows} for f in result.faces
-                        ],
-                    },
-                    "projection": output.rows(result.projection),
-                    "api": args.api,
-                    "clip_space": space.name,
-                    "near": output.number(args.near),
-                    "far": output.number(args.far),
-                    "oversample": args.oversample,
-                    "valid_fraction": float(result.valid.mean()),
-                    "output": args.output,
-                }
-            )
+        text = output.dumps(
+            {
+                "camera": {
+                    "name": record.name,
+                    "model": record.distortion.model if record.distortion else None,
+                    "width": int(camera.width),
+                    "height": int(camera.height),
+                },
+                "render": {
+                    "kind": kind,
+                    "intrinsics": intrinsics,
+                    "pixel_convention": "opencv",
+                    "faces": [{"name": f.name, "view": output.rows(f.view), "atlas_row": f.rows} for f in result.faces],
+                },
+                "projection": output.rows(result.projection),
+                "api": args.api,
+                "clip_space": space.name,
+                "near": output.number(args.near),
+                "far": output.number(args.far),
+                "oversample": args.oversample,
+                "valid_fraction": float(result.valid.mean()),
+                "output": args.output,
+            }
         )
+        _write(result, args.output)
+        print(text)
         return 0
     model = record.distortion.model if record.distortion else "no"
-    print(f"distorted camera: {model} distortion, {int(camera.width)}x{int(camera.height)}")
-    print(
+    lines = [
+        f"distorted camera: {model} distortion, {int(camera.width)}x{int(camera.height)}",
         f"render camera ({kind}{', ' + str(len(result.faces)) + ' faces' if result.is_cubemap else ''}, "
         f"OpenCV pixel convention): fx={intrinsics['fx']:.10g} fy={intrinsics['fy']:.10g} "
         f"cx={intrinsics['cx']:.10g} cy={intrinsics['cy']:.10g} {intrinsics['width']}x{intrinsics['height']} "
-        f"(oversample {args.oversample:g})"
-    )
-    print(f"projection (api {args.api}, {space.name}, near {output.plane(args.near)}, far {output.plane(args.far)}):")
-    print(output.matrix_text(result.projection))
+        f"(oversample {args.oversample:g})",
+        f"projection (api {args.api}, {space.name}, near {output.plane(args.near)}, far {output.plane(args.far)}):",
+        output.matrix_text(result.projection),
+    ]
     if result.is_cubemap:
         for face in result.faces:
-            print(
+            lines.append(
                 f"face {face.name} (atlas rows {face.rows}..{face.rows + intrinsics['height'] - 1}): "
                 "draw with projection @ view @ V_camera, view ="
             )
-            print(output.matrix_text(face.view))
-    print(f"valid pixels: {100 * float(result.valid.mean()):.4g} %")
-    print(f"wrote {args.output}: {written}")
+            lines.append(output.matrix_text(face.view))
+    lines.append(f"valid pixels: {100 * float(result.valid.mean()):.4g} %")
+    written = _write(result, args.output)
+    print("\n".join([*lines, f"wrote {args.output}: {written}"]))
     return 0

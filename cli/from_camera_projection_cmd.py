@@ -22,8 +22,8 @@ def register(subparsers: Any) -> None:
         "with the render projection, view and view-projection matrices.",
     )
     parser.add_argument("--P", dest="camera_projection", required=True, help='12 numbers, row by row: "p00 p01 … p23"')
-    parser.add_argument("--width", type=int, required=True, help="image width in pixels")
-    parser.add_argument("--height", type=int, required=True, help="image height in pixels")
+    parser.add_argument("--width", type=options.whole, required=True, help="image width in pixels")
+    parser.add_argument("--height", type=options.whole, required=True, help="image height in pixels")
     group = parser.add_argument_group("planes and conventions")
     options.add_planes(group)
     options.add_pixel_convention(group)

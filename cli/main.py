@@ -121,15 +121,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("camcal: error: interrupted", file=sys.stderr)
         return 130
-    except (ArithmeticError, ValueError, TypeError, IndexError, KeyError, OSError) as error:
-        if os.environ.get("CAMCAL_DEBUG"):
-            raise
-        print(
-            f"camcal: error: internal error, please report it (CAMCAL_DEBUG=1 shows the traceback): "
-            f"{messages.one_line(f'{type(error).__name__}: {error}')}",
-            file=sys.stderr,
-        )
+    except OSError as error:  # the file system's answer about a named file: the user's to fix
+        if error.filename is None:
+            return _internal(error)
+        print(f"camcal: error: {messages.one_line(f'{error.filename}: {error.strerror or error}')}", file=sys.stderr)
         return 2
+    except (ArithmeticError, ValueError, TypeError, IndexError, KeyError) as error:
+        return _internal(error)
+
+
+def _internal(error: Exception) -> int:
+    """One line for an error camcal did not foresee (a bug): its type and message."""
+    if os.environ.get("CAMCAL_DEBUG"):
+        raise error
+    print(
+        f"camcal: error: internal error, please report it (CAMCAL_DEBUG=1 shows the traceback): "
+        f"{messages.one_line(f'{type(error).__name__}: {error}')}",
+        file=sys.stderr,
+    )
+    return 2
 
 
 _DROPPED_WARNINGS = (RuntimeWarning, DeprecationWarning, PendingDeprecationWarning, ResourceWarning)

@@ -60,15 +60,20 @@ def remedy_flag(parameter: str, command: str | None) -> tuple[str, str | None] |
 _SUBJECT = re.compile(r"([a-z][a-z_]*) must ")
 
 
-def _flag_subject(problem: str, parser: argparse.ArgumentParser | None) -> str:
-    """``"near must …"`` → ``"--near must …"`` when ``parser`` takes that value as a flag."""
+def _flag_subject(problem: str, parser: argparse.ArgumentParser | None, command: str | None = None) -> str:
+    """``"near must …"`` → ``"--near must …"`` when ``parser`` takes that value as a flag
+    (:data:`COMMAND_FLAGS` first: in to-gl, the library's ``format`` is ``--format-in``)."""
     match = _SUBJECT.match(problem)
     if parser is None or match is None:
         return problem
     dest = match.group(1)
-    if not any(action.dest == dest and action.option_strings for action in parser._actions):
+    special = COMMAND_FLAGS.get(command or "", {}).get(dest)
+    if special is not None:
+        flag = special[0]
+    elif any(action.dest == dest and action.option_strings for action in parser._actions):
+        flag = flag_of(parser, dest)
+    else:
         return problem
-    flag = flag_of(parser, dest)
     rest = problem[len(dest) :].replace(f"got {dest} =", f"got {flag} =").replace(f"got {dest}[", f"got {flag}[")
     return flag + rest
 
@@ -77,14 +82,14 @@ def render(error: CamcalError, command: str | None, parser: argparse.ArgumentPar
     """One bounded line for ``error``: its subject and remedy in the flag terms of ``command``
     (whose ``parser``, when given, tells which library names are its flags)."""
     remedy = getattr(error, "remedy", None)
-    text = _flag_subject(str(error), parser)
+    text = _flag_subject(str(error), parser, command)
     if remedy is not None:
         parameter, what = remedy
         found = remedy_flag(parameter, command)
         if found is not None:
             flag, cli_what = found
             shown = what if cli_what is None else cli_what
-            text = f"{_flag_subject(error.problem, parser)}; pass {flag}{' ' + shown if shown else ''}"
+            text = f"{_flag_subject(error.problem, parser, command)}; pass {flag}{' ' + shown if shown else ''}"
     return one_line(text)
 
 

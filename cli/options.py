@@ -6,6 +6,7 @@ import argparse
 import math
 import re
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -39,6 +40,26 @@ def real(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{_shown(text)} is beyond the float range (about ±1.8e308)")
     return value
+
+
+def file_name(text: str) -> str:
+    """A file or folder name to write: not empty, not only white space (which would name the
+    current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a file name; got {_shown(text)}")
+    return text
+
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+"""The --plot files matplotlib writes with no further package."""
+
+
+def plot_file(text: str) -> str:
+    """A ``--plot`` file name ending in one of :data:`PLOT_SUFFIXES` (any letter case)."""
+    path = Path(text)
+    if not path.stem.strip() or path.suffix.lower() not in PLOT_SUFFIXES:
+        raise argparse.ArgumentTypeError(f"expected a file name ending in .png, .pdf or .svg; got {_shown(text)}")
+    return text
 
 
 def far_plane(text: str) -> float:

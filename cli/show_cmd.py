@@ -25,6 +25,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "-o",
         "--output",
+        type=options.file_name,
         metavar="OUT",
         default="cameras.html",
         help="file to write: .html (plotly, interactive) or .png (matplotlib); default cameras.html",
@@ -32,14 +33,14 @@ def register(subparsers: Any) -> None:
     options.add_scene_points(parser, "draw no points")
     parser.add_argument(
         "--max-points",
-        type=int,
+        type=options.whole,
         default=20000,
         metavar="N",
         help="draw at most N points (a fixed random subsample; default 20000)",
     )
     parser.add_argument(
         "--depth",
-        type=float,
+        type=options.real,
         metavar="D",
         help="frustum depth in world units (default: half the typical spacing of the cameras)",
     )

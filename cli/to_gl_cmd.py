@@ -43,6 +43,7 @@ def register(subparsers: Any) -> None:
     batch.add_argument(
         "-o",
         "--output",
+        type=options.file_name,
         metavar="OUT",
         help="with --all: OUT.npz (arrays projection, view, view_projection, names, intrinsics, …) "
         "or OUT.json (one JSON array of the documents); written atomically",
@@ -141,9 +142,18 @@ SHADER_LABELS = (
 def shader_text(doc: dict[str, Any], language: str, layout: str) -> str:
     """The projection as a ``language`` literal; with a pose also the view and view-projection
     matrices, each after a ``//`` comment naming it (valid in GLSL, HLSL, WGSL and C)."""
+
+    def literal(key: str, label: str) -> str:
+        try:
+            return shader_literal(doc[key], language, layout=layout)
+        except CamcalError as error:  # an entry past float32's range
+            name = label.split(" (")[0]
+            problem = error.problem.replace("M must", f"the {name} matrix must", 1).replace("got M[", f"got {name}[")
+            raise CamcalError(f"{problem}; --format json prints it in float64") from None
+
     if "view" not in doc:
-        return shader_literal(doc["matrix"], language, layout=layout)
-    return "\n".join(f"// {label}\n{shader_literal(doc[key], language, layout=layout)}" for key, label in SHADER_LABELS)
+        return literal("matrix", "projection")
+    return "\n".join(f"// {label}\n{literal(key, label)}" for key, label in SHADER_LABELS)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -168,6 +178,7 @@ def run(args: argparse.Namespace) -> int:
     elif fmt in adapters_output.FORMATTERS:
         print(adapters_output.render(fmt, args, K, options.pose(args, record)))
     elif fmt in LANGUAGES:
+        output.check_finite(doc)  # a non-finite result names the input that caused it, before any literal
         output.emit(shader_text(doc, fmt, args.layout), doc)
     else:
         output.emit(text(doc), doc)

@@ -24,16 +24,21 @@ def register(subparsers: Any) -> None:
     parser.add_argument("input", metavar="FILE", help="calibration file of the distorted camera")
     parser.add_argument(
         "--alpha",
-        type=float,
+        type=options.real,
         default=0.0,
         help="0: keep only pixels that see the scene (default); 1: keep every source pixel",
     )
     parser.add_argument(
-        "--size", nargs=2, type=int, metavar=("W", "H"), help="size of the undistorted images (default: the camera's)"
+        "--size",
+        nargs=2,
+        type=options.whole,
+        metavar=("W", "H"),
+        help="size of the undistorted images (default: the camera's)",
     )
     parser.add_argument(
         "-o",
         "--output",
+        type=options.file_name,
         required=True,
         metavar="NEW_CALIBRATION",
         help="calibration file to write (format from --to, else from the name)",

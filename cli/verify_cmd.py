@@ -7,7 +7,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
-import math
 from dataclasses import replace
 from typing import Any
 
@@ -42,12 +41,9 @@ def _finite(text: str, what: str) -> float:
     """The finite number ``text`` (decimal or scientific notation), else an argparse error
     saying it must be ``what``."""
     try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be {what}; got {text}")
-    return value
+        return options.real(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"must be {what}; got {text}") from None
 
 
 def _whole_number(text: str, low: int, high: int | None) -> int:
@@ -58,7 +54,8 @@ def _whole_number(text: str, low: int, high: int | None) -> int:
     if value < low or (high is not None and value > high):
         bound = f"from {low} to {high}" if high is not None else f">= {low}"
         raise argparse.ArgumentTypeError(f"must be {bound}; got {text}")
-    return int(text) if text.strip().lstrip("+-").isdigit() else int(value)
+    digits = text.strip().lstrip("+-")
+    return int(text) if digits.isascii() and digits.isdigit() else int(value)
 
 
 def _points(text: str) -> int:
@@ -111,6 +108,7 @@ def register(subparsers: Any) -> None:
     )
     group.add_argument(
         "--plot",
+        type=options.plot_file,
         metavar="FILE.png",
         help="write the per-pixel error heat map next to that of a matrix shifted by half a pixel; "
         "rendered with --renderer, else the float64 matrix path",

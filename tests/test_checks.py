@@ -101,10 +101,10 @@ def test_image_sizes_are_two_whole_numbers_of_pixels(size):
     [
         (640, r"size must be \(width, height\); got 640"),
         ((640, 480, 3), r"size must be \(width, height\)"),
-        ((True, 480), r"size width must be a whole number of pixels in \[1, 65536\]; got True"),
-        ((640.0, 480), "size width must be a whole number"),
-        ((640, 0), "size height must be a whole number"),
-        ((65537, 480), "size width must be a whole number"),
+        ((True, 480), r"size must be \(width, height\), whole numbers of pixels in \[1, 65536\]; got width = True"),
+        ((640.0, 480), "size must be .*; got width = 640.0"),
+        ((640, 0), "size must be .*; got height = 0"),
+        ((65537, 480), "size must be .*; got width = 65537"),
     ],
 )
 def test_image_size_refusals_name_the_side(size, message):
@@ -330,6 +330,14 @@ REFUSED = {  # a public call with one wrong argument -> the start of its CamcalE
     "detect text": (lambda: camcal.formats.detect_format("x.yaml", text=5), "text must be a str"),
     "save path": (lambda: camcal.save(CAMERA, None, "ros"), "path must be a file name"),
     "pose names": (lambda: _checks_pose_matrices(np.eye(4)[None], names=True), "names must be a sequence of labels"),
+    "far meant as infinite": (lambda: camcal.projection_from_intrinsics(K, 0.1, 1e308),
+                              "far must keep the depth row within float64's range"),
+    "planes past the range": (lambda: camcal.view_projection_from_camera(K, np.eye(3), np.zeros(3), 1e300, 1e301),
+                              "far must keep the depth row within float64's range"),
+    "batch far": (lambda: camcal.projection_from_intrinsics(KB, 0.1, np.array([100.0, 1e308])),
+                  r"far must keep the depth row .*; got far\[1\] = 1e\+308"),
+    "shader literal": (lambda: camcal.shader_literal(np.full((4, 4), 1e300), "glsl"), "M must fit a float32 shader literal"),
+    "verify huge near": (lambda: camcal.verify(K, 1e308, np.inf), "near = 1e\\+308 is too large for an infinite far plane"),
 }
 
 

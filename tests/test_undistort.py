@@ -88,7 +88,7 @@ def test_invalid_rays_are_marked():
 def test_refusals():
     with pytest.raises(CamcalError, match="alpha must be a number in"):
         undistort_camera(PLUMB, alpha=2.0)
-    with pytest.raises(CamcalError, match="size width"):
+    with pytest.raises(CamcalError, match=r"size must be \(width, height\).*; got width = 0"):
         undistort_camera(PLUMB, size=(0, 10))
     with pytest.raises(CamcalError, match="new_camera must be a pinhole"):
         undistort_maps(PLUMB, PLUMB)

@@ -262,15 +262,15 @@ _Record = TypeVar("_Record")
 
 
 def only_camera(cameras: Sequence[_Record], path: str | os.PathLike[str] | None, file: str) -> tuple[Source, _Record]:
-    """The output :class:`Source` (``path``, or ``"<output>"``) and the one camera of a
+    """The output :class:`Source` (``path``, or ``"the output"``) and the one camera of a
     writer whose ``file`` (e.g. ``"a ROS INI file"``) holds one camera; else refused.
 
     >>> only_camera([1, 2], None, "a ROS INI file")
     Traceback (most recent call last):
     ...
-    camcal.errors.CamcalError: <output>: a ROS INI file holds one camera; got 2
+    camcal.errors.CamcalError: the output: a ROS INI file holds one camera; got 2
     """
-    source = Source(path if path is not None else "<output>")
+    source = Source(path if path is not None else "the output")
     if len(cameras) != 1:
         source.fail(None, f"{file} holds one camera; got {len(cameras)}")
     return source, cameras[0]

@@ -246,7 +246,7 @@ def read(text: str, source: Source, image_size: tuple[int, int] | None = None) -
 
 def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
     """A Blender parameter JSON document for one camera (36 mm sensor, AUTO fit)."""
-    source = Source(path if path is not None else "<output>")
+    source = Source(path if path is not None else "the output")
     if len(cameras) != 1:
         source.fail(None, f"a Blender camera file holds one camera; got {len(cameras)}")
     camera = cameras[0]

@@ -185,6 +185,6 @@ def document(camera: Camera) -> dict[str, Any]:
 def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
     """camcal JSON text: one object, or ``{"cameras": [...]}`` for several records."""
     if not cameras:
-        Source(path if path is not None else "<output>").fail(None, "no cameras to write")
+        Source(path if path is not None else "the output").fail(None, "no cameras to write")
     body = document(cameras[0]) if len(cameras) == 1 else {"cameras": [document(c) for c in cameras]}
     return json.dumps(body, indent=2, allow_nan=False) + "\n"

@@ -326,7 +326,7 @@ def _contents(
 
 def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
     """cameras.txt text of ``cameras`` (what ``convert --to colmap`` prints without -o)."""
-    data, _, _ = _contents(cameras, False, False, Source(path if path is not None else "<output>"))
+    data, _, _ = _contents(cameras, False, False, Source(path if path is not None else "the output"))
     return data.decode("utf-8")
 
 
@@ -374,8 +374,8 @@ def save(
         if binary is not None and binary != by_name:
             source.fail(
                 None,
-                f"binary={binary} contradicts the name {p.name!r}; a '.bin' name is the binary "
-                "model, a '.txt' name the text model",
+                f"the {'binary' if binary else 'text'} model was asked for, but the name {p.name!r} names "
+                f"the {'binary' if by_name else 'text'} one ('.bin' for the binary model, '.txt' for the text model)",
             )
         kind_binary = by_name
     suffix = ".bin" if kind_binary else ".txt"

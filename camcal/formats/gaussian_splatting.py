@@ -89,7 +89,7 @@ def read(text: str, source: Source, image_size: tuple[int, int] | None = None) -
 
 def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
     """A cameras.json as ``camera_to_JSON`` writes it (ids 0, 1, ... in record order)."""
-    source = Source(path if path is not None else "<output>")
+    source = Source(path if path is not None else "the output")
     entries = []
     for index, camera in enumerate(cameras):
         check_pinhole(camera, index, source, _TARGET)

@@ -139,7 +139,7 @@ def _flow(values: Sequence[float]) -> str:
 
 def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
     """A camchain.yaml; records with poses get ``T_cn_cnm1`` from each camera's predecessor."""
-    source = Source(path if path is not None else "<output>")
+    source = Source(path if path is not None else "the output")
     posed = [c.has_pose for c in cameras]
     if len(cameras) > 1 and not all(posed) and any(posed):
         source.fail(None, "a camchain.yaml chains every camera to the one before: give every camera a pose, or none")

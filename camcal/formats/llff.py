@@ -116,7 +116,7 @@ def read_file(path: Path, source: Source, image_size: tuple[int, int] | None = N
 def dump_bytes(cameras: Sequence[Camera], path: Path | None) -> bytes:
     """The ``.npy`` bytes of ``cameras`` (each posed, fx = fy, no skew; bounds default to
     0.1 and 1000 scene units when a record has none)."""
-    source = Source(path if path is not None else "<output>")
+    source = Source(path if path is not None else "the output")
     rows = []
     for index, camera in enumerate(cameras):
         check_pinhole(camera, index, source, _TARGET, square=True)

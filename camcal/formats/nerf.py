@@ -196,7 +196,7 @@ def _intrinsic_values(camera: Camera, source: Source) -> dict[str, Any]:
 
 def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
     """A nerfstudio-style transforms.json; shared intrinsics at the top when all records agree."""
-    source = Source(path if path is not None else "<output>")
+    source = Source(path if path is not None else "the output")
     if not cameras:
         source.fail(None, "no cameras to write")
     per_camera = [_intrinsic_values(c, source) for c in cameras]

@@ -130,7 +130,7 @@ def _parameters_node(camera: Camera) -> dict[str, Any]:
 def dumps(cameras: Sequence[Camera], path: Path | None) -> str:
     """PinholeCameraParameters for one posed camera, a bare PinholeCameraIntrinsic for one
     unposed camera, a PinholeCameraTrajectory for several (each needs a pose)."""
-    source = Source(path if path is not None else "<output>")
+    source = Source(path if path is not None else "the output")
     for index, camera in enumerate(cameras):
         warn_distortion_ignored(camera, "Open3D's PinholeCameraIntrinsic", stacklevel=3)
         if len(cameras) > 1 and not camera.has_pose:
