@@ -428,10 +428,19 @@ def check_number_dtype(dtype: Any, name: str, value: object) -> None:
         raise CamcalError(f"{name} must be a real number or an array of real numbers; got {excerpt(value)}")
 
 
-def real_array(value: Any, name: str) -> np.ndarray:
-    """``value`` as a float64 numpy array if it holds real numbers: Python, numpy or torch (a
-    tensor that requires grad is detached); a boolean, text, a complex number, an object or an
-    integer past float64's range is not one (:func:`check_number_dtype`).
+def real_array(
+    value: Any,
+    name: str,
+    shape: tuple[int | None, ...] | list[tuple[int | None, ...]] | None = None,
+    *,
+    batched: bool = True,
+    finite: bool = False,
+) -> np.ndarray:
+    """``value`` as a float64 numpy array (a copy) if it holds real numbers: Python, numpy or
+    torch (a tensor that requires grad is detached); a boolean, text, a complex number, an
+    object or an integer past float64's range is not one (:func:`check_number_dtype`). With
+    ``shape``, also :func:`check_shape` (``shape``, ``batched``); with ``finite``, also
+    :func:`check_finite`.
 
     >>> real_array([1, 2], "t").dtype
     dtype('float64')
@@ -447,7 +456,12 @@ def real_array(value: Any, name: str) -> np.ndarray:
     except (TypeError, ValueError, OverflowError):  # a ragged list
         raise CamcalError(f"{name} must be an array of numbers; got {excerpt(value)}") from None
     check_number_dtype(given.dtype, name, value)
-    return given.astype(np.float64)
+    array = given.astype(np.float64)
+    if shape is not None:
+        check_shape(array, shape, name, batched=batched)
+    if finite:
+        check_finite(np, array, name)
+    return array
 
 
 def check_shape(

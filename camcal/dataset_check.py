@@ -64,7 +64,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_finite, check_shape, excerpt, real_array
+from ._checks import check_finite, excerpt, real_array
 from .errors import CamcalError
 from .formats._record import Camera, camera_records
 from .intrinsics import Intrinsics, convert_pixel_convention
@@ -838,8 +838,7 @@ def _points_array(points: Any) -> np.ndarray | None:
     if points is None:
         return None
     xyz = getattr(points, "xyz", points)
-    array = real_array(xyz, "points")
-    check_shape(array, (None, 3), "points", batched=False)
+    array = real_array(xyz, "points", (None, 3), batched=False)
     if not len(array):
         raise CamcalError("points must hold at least one point; got shape (0, 3)")
     check_finite(np, array, "points")
@@ -933,9 +932,7 @@ def check_pose_matrices(matrices: Any, names: Sequence[str] | None = None) -> li
     >>> [f.summary.split(":")[0] for f in check_pose_matrices(np.concatenate([np.eye(4)[None], flipped]))]
     ['1 pose matrix is mirrored (det = -1)']
     """
-    A = real_array(matrices, "matrices")
-    check_shape(A, [(None, 4, 4), (None, 3, 4), (None, 3, 3)], "matrices", batched=False)
-    check_finite(np, A, "matrices")
+    A = real_array(matrices, "matrices", [(None, 4, 4), (None, 3, 4), (None, 3, 3)], batched=False, finite=True)
     A = A[:, :3, :3]
     if names is not None and (isinstance(names, str) or not isinstance(names, Sequence | np.ndarray)):
         raise CamcalError(f"names must be a sequence of labels, one per matrix; got {excerpt(names)}")

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_finite, check_instance, check_shape, real_array
+from ._checks import check_instance, real_array
 from .errors import CamcalError
 from .formats._record import DISTORTION_MODELS, Camera
 from .reference import ScalarCamera, scalar_camera
@@ -311,10 +311,7 @@ def _limits(lens: Lens) -> tuple[float, float]:
 
 def _coordinates(value: Any, width: int, name: str) -> np.ndarray:
     """``value`` as a finite float64 array of shape (*, ``width``) (:mod:`camcal._checks`)."""
-    array = real_array(value, name)
-    check_shape(array, (width,), name)
-    check_finite(np, array, name)
-    return array
+    return real_array(value, name, (width,), finite=True)
 
 
 def pixels_from_points(camera: Camera | Lens, points: Any) -> np.ndarray:

@@ -18,7 +18,6 @@ import numpy as np
 
 from .._checks import (
     check_choice,
-    check_finite,
     check_instance,
     check_integer,
     check_path,
@@ -138,11 +137,9 @@ class CameraBatch:
         if (self.rotations is None) != (self.translations is None):
             raise CamcalError("rotations and translations must be given together (or neither)")
         if self.rotations is not None:
-            R, t = real_array(self.rotations, "rotations"), real_array(self.translations, "translations")
-            check_shape(R, (n, 3, 3), "rotations", batched=False)
-            check_shape(t, (n, 3), "translations", batched=False)
+            R = real_array(self.rotations, "rotations", (n, 3, 3), batched=False)
+            t = real_array(self.translations, "translations", (n, 3), batched=False, finite=True)
             check_rotation(np, R, "rotations")
-            check_finite(np, t, "translations")
             object.__setattr__(self, "rotations", read_only(R))
             object.__setattr__(self, "translations", read_only(t))
         names = (None,) * n if self.names is None else _entries(self.names, "names")

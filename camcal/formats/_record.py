@@ -14,11 +14,9 @@ import numpy as np
 from .._backend import Array
 from .._checks import (
     check_choice,
-    check_finite,
     check_instance,
     check_rotation,
     check_scene_bounds,
-    check_shape,
     excerpt,
     real_array,
 )
@@ -300,10 +298,7 @@ def read_only(array: np.ndarray) -> np.ndarray:
 
 
 def _frozen_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
-    array = real_array(value, name).copy()
-    check_shape(array, shape, name, batched=False)
-    check_finite(np, array, name)
-    return read_only(array)
+    return read_only(real_array(value, name, shape, batched=False, finite=True))
 
 
 def camera_records(cameras: Camera | Sequence[Camera], empty: str) -> list[Camera]:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import check_finite, check_integer, check_path, check_rule, check_shape, real_array
+from .._checks import check_integer, check_path, check_rule, check_shape, real_array
 from ..errors import CamcalError
 from ._io import MAX_FILE_BYTES, Source, read_text
 
@@ -45,12 +45,9 @@ class SparsePoints:
     ids: np.ndarray
 
     def __post_init__(self) -> None:
-        xyz = real_array(self.xyz, "xyz")
-        check_shape(xyz, (None, 3), "xyz", batched=False)
-        check_finite(np, xyz, "xyz")
+        xyz = real_array(self.xyz, "xyz", (None, 3), batched=False, finite=True)
         n = len(xyz)
-        error = real_array(self.error, "error")
-        check_shape(error, (n,), "error", batched=False)
+        error = real_array(self.error, "error", (n,), batched=False)
         rgb, ids = np.asarray(self.rgb), np.asarray(self.ids)
         for array, name, tail in ((rgb, "rgb", (n, 3)), (ids, "ids", (n,))):
             if not np.issubdtype(array.dtype, np.integer):
