@@ -46,7 +46,9 @@ def register(subparsers: Any) -> None:
     options.add_format_out(
         parser, WRITABLE_FORMATS, "format to write (default: from the name, else the input's format)"
     )
-    parser.add_argument("--maps", metavar="maps.npz", help="also write map_x, map_y (float32) for cv2.remap")
+    parser.add_argument(
+        "--maps", type=options.file_name, metavar="maps.npz", help="also write map_x, map_y (float32) for cv2.remap"
+    )
     options.add_file_source(parser, FORMATS)
     parser.add_argument("--name", help="the camera of that name, in a file of several")
     parser.add_argument("--json", action="store_true", help="print the new camera as JSON")

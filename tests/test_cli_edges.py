@@ -50,6 +50,7 @@ CASES = {  # argv -> the start of the one error line
     "image size flag": (["info", "transforms.json", "--image-size", "0", "480"],
                         r"--image-size must be \(width, height\), whole numbers of pixels"),
     "empty output": (["convert", "ros_nodist.yaml", "--to", "ros", "-o", ""], "convert: argument -o/--output: expected a file name"),
+    "blank maps": (["undistort", "ros_dist.yaml", "-o", "u.yaml", "--maps", " "], "undistort: argument --maps: expected a file name"),
     "check overwrites": (["check", "transforms.json", "--fix", "-o", "ros_nodist.yaml", "--to", "nerf"],
                          "ros_nodist.yaml: exists; pass --force to replace it"),
 }
