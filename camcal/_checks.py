@@ -60,6 +60,7 @@ __all__ = [
     "excerpt",
     "first_failure",
     "first_index",
+    "host",
     "indexed",
     "real_array",
     "rotation_tolerance",
@@ -234,8 +235,7 @@ def check_planes(near: Any, far: Any) -> tuple[float, float]:
     """
     planes = []
     for name, value in (("near", near), ("far", far)):
-        array = np.asarray(value.detach().cpu() if hasattr(value, "detach") else value)
-        check_number_dtype(array.dtype, name, value)
+        array = real_array(value, name)
         if array.ndim != 0:
             raise CamcalError(f"{name} must be one number; got {name} = {excerpt(value)}")
         planes.append(float(array.reshape(())))
@@ -428,6 +428,16 @@ def check_number_dtype(dtype: Any, name: str, value: object) -> None:
         raise CamcalError(f"{name} must be a real number or an array of real numbers; got {excerpt(value)}")
 
 
+def host(value: Any) -> np.ndarray:
+    """``value`` as a numpy array on the host, its dtype kept: a torch tensor is detached and
+    copied from its device (one that requires grad converts instead of raising).
+
+    >>> host([1, 2]).dtype
+    dtype('int64')
+    """
+    return np.asarray(value.detach().cpu().numpy() if hasattr(value, "detach") else value)
+
+
 def real_array(
     value: Any,
     name: str,
@@ -449,10 +459,8 @@ def real_array(
     ...
     camcal.errors.CamcalError: points must be a real number or an array of real numbers; got array([1.+2.j])
     """
-    if hasattr(value, "detach"):
-        value = value.detach().cpu().numpy()
     try:
-        given = np.asarray(value)
+        given = host(value)
     except (TypeError, ValueError, OverflowError):  # a ragged list
         raise CamcalError(f"{name} must be an array of numbers; got {excerpt(value)}") from None
     check_number_dtype(given.dtype, name, value)

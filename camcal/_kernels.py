@@ -88,8 +88,7 @@ def plane_terms(n: np.ndarray, f: np.ndarray, space: ClipSpace) -> tuple[Float, 
         span = f - n
         with np.errstate(over="ignore"):  # f n past float64's range: refused by name below
             a, b = (z_far * f - z_near * n) / span, (z_near - z_far) * f * n / span
-        if not np.isfinite(b).all():
-            check_depth_terms(np, b, f)
+        check_depth_terms(np, b, f)
         return a, b
     with np.errstate(over="ignore", invalid="ignore"):
         return depth_row(np, n, f, space)

@@ -96,15 +96,14 @@ def depth_row(xp: Any, near: Array, far: Array, space: ClipSpace) -> tuple[Array
 def check_depth_terms(xp: Any, b: Any, far: Any) -> None:
     """B = (z_n - z_f) f n / (f - n) is finite: f n overflows float64 for planes such as
     near = 1e300, far = 1e301, or far = 1e308 meant as an infinite far plane."""
-    if not bool(xp.all(xp.isfinite(b))):
-        check_rule(
-            xp,
-            xp.isfinite(b),
-            xp.broadcast_to(far, xp.broadcast_arrays(b, far)[0].shape),
-            "far",
-            "keep the depth row within float64's range with near (2 far near / (far - near) overflows; "
-            "an infinite far plane is far = inf)",
-        )
+    check_rule(
+        xp,
+        xp.isfinite(b),
+        lambda: xp.broadcast_to(far, xp.broadcast_arrays(b, far)[0].shape),
+        "far",
+        "keep the depth row within float64's range with near (2 far near / (far - near) overflows; "
+        "an infinite far plane is far = inf)",
+    )
 
 
 def infinite_depth_terms(near: Any, z_near: float, z_far: float) -> tuple[Any, Any]:

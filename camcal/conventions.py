@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
+from ._backend import as_python, coerce
 from ._checks import check_choice, check_flag, check_rule, check_shape
 from .errors import CamcalError
 
@@ -29,8 +30,6 @@ ORIGINS: tuple[str, ...] = ("bottom_left", "top_left")
 def _in_range(value: Any, name: str, low: float, what: str) -> Any:
     """``value`` (a number or a numpy or torch array of real numbers) when it lies in
     [``low``, 1] everywhere; a Python number stays one."""
-    from ._backend import as_python, coerce
-
     xp, (array,) = coerce([value], [name])
     check_rule(xp, (array >= low) & (array <= 1), array, name, f"lie within [{low:g}, 1] ({what})")
     return as_python(array)

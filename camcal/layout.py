@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ._backend import Array, coerce, is_torch
-from ._checks import check_choice, check_finite, check_rule, check_shape, real_array
+from ._backend import Array, coerce
+from ._checks import check_choice, check_rule, check_shape, real_array
 
 __all__ = ["LANGUAGES", "LAYOUTS", "flatten_matrix", "matrix_for_layout", "matrix_from_memory", "shader_literal"]
 
@@ -75,10 +75,7 @@ def shader_literal(M: Any, language: str, *, layout: str = "row_major") -> str:
     """
     language = check_choice(language, "language", LANGUAGES)
     layout = check_choice(layout, "layout", LAYOUTS)
-    _, A = _matrices(M)
-    check_shape(A, (4, 4), "M", batched=False)
-    host = np.asarray(A.detach().cpu() if is_torch(A) else A, dtype=np.float64)  # type: ignore[union-attr]
-    check_finite(np, host, "M")
+    host = real_array(M, "M", (4, 4), batched=False, finite=True)
     largest = float(np.finfo(np.float32).max)
     check_rule(np, np.abs(host) <= largest, host, "M", f"fit a float32 shader literal (|entry| <= {largest:.8g})")
     target = matrix_for_layout(host, layout=layout)

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_choice, check_flag, check_integer, check_planes, check_scalar
+from ._checks import check_choice, check_flag, check_integer, check_planes, check_scalar, host
 from .conventions import ClipSpace, clip_space
 from .depth import distance_from_depth_buffer
 from .errors import CamcalError
@@ -82,7 +82,7 @@ face is an OpenCV camera looking down the named camera axis."""
 
 def _host(image: Any, name: str) -> np.ndarray:
     """One image as a numpy array of numbers or booleans (a torch tensor copied to the host)."""
-    array = np.asarray(image.detach().cpu().numpy() if hasattr(image, "detach") else image)
+    array = host(image)
     if array.dtype.kind not in "biuf" or array.ndim < 2:
         what = f"dtype {array.dtype}" if array.dtype.kind not in "biuf" else f"shape {array.shape}"
         raise CamcalError(f"{name} must be an (H, W, ...) array of numbers (or one per face); got {what}")

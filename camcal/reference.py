@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_intrinsics, check_whole
+from ._checks import check_intrinsics, check_whole, host
 from .conventions import ClipSpace, clip_space
 from .errors import CamcalError
 from .intrinsics import Intrinsics, pixel_centre_offset
@@ -53,9 +53,7 @@ def as_float64(value: Any) -> np.ndarray:
     >>> as_float64([1, 2]).dtype
     dtype('float64')
     """
-    if hasattr(value, "detach"):
-        value = value.detach().cpu().numpy()
-    return np.asarray(value, dtype=np.float64)
+    return np.asarray(host(value), dtype=np.float64)
 
 
 @dataclass(frozen=True)

@@ -219,7 +219,7 @@ def camera_and_record(args: argparse.Namespace) -> tuple[camcal.Intrinsics, camc
 
 
 def load_record(args: argparse.Namespace) -> camcal.Camera:
-    """The one camera of ``--input``, read with ``--from``, ``--name`` and ``--image-size``."""
+    """The one camera of ``--input``, read with ``--format-in``, ``--name`` and ``--image-size``."""
     size = tuple(args.image_size) if args.image_size else None
     return camcal.load(args.input, args.format_in, name=args.name, image_size=size)
 

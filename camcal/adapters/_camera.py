@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import check_finite, check_instance, check_rotation, check_shape, real_array
+from .._checks import check_instance, check_rotation, real_array
 from ..errors import CamcalError
 from ..formats import Camera, warn_distortion_ignored
 from ..intrinsics import Intrinsics
@@ -36,10 +36,8 @@ def single_camera(
         raise CamcalError("rotation and translation go together (or neither)")
     if rotation is None:
         return K, None, None
-    R, t = real_array(rotation, "rotation"), real_array(translation, "translation")
-    check_shape(R, (3, 3), "rotation", batched=False)
-    check_shape(t, (3,), "translation", batched=False)
-    check_finite(np, t, "translation")
+    R = real_array(rotation, "rotation", (3, 3), batched=False)
+    t = real_array(translation, "translation", (3,), batched=False, finite=True)
     check_rotation(np, R, "rotation")
     return K, R, t
 

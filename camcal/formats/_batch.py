@@ -26,6 +26,7 @@ from .._checks import (
     check_scene_bounds,
     check_shape,
     excerpt,
+    host,
     real_array,
 )
 from ..conventions import ClipSpace
@@ -62,7 +63,7 @@ def _ids(value: Any, n: int, name: str) -> np.ndarray | None:
     """``value`` as (n,) int64, each a whole number in [0, 2^63) (an id or an index)."""
     if value is None:
         return None
-    array = np.asarray(value.detach().cpu().numpy() if hasattr(value, "detach") else value)
+    array = host(value)
     if array.shape != (n,) or not np.issubdtype(array.dtype, np.integer):
         raise CamcalError(f"{name} must be integers of shape ({n},); got {array.dtype} of shape {array.shape}")
     if array.size and (array.min() < 0 or array.max() > np.iinfo(np.int64).max):  # uint64 would wrap
@@ -200,10 +201,9 @@ class CameraBatch:
             raise CamcalError("near and far must be given together (or neither)")
         if self.near is None:
             return
-        near, far = real_array(self.near, "near"), real_array(self.far, "far")  # copies: the batch's own
-        check_shape(near, (n,), "near", batched=False)
-        check_shape(far, (n,), "far", batched=False)
-        near, far = check_scene_bounds(near, far)
+        near = real_array(self.near, "near", (n,), batched=False)
+        far = real_array(self.far, "far", (n,), batched=False)
+        near, far = check_scene_bounds(near, far)  # copies: the batch's own
         near.setflags(write=False)
         far.setflags(write=False)
         object.__setattr__(self, "near", near)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import check_integer, check_path, check_rule, check_shape, real_array
+from .._checks import check_integer, check_path, check_rule, check_shape, host, real_array
 from ..errors import CamcalError
 from ._io import MAX_FILE_BYTES, Source, read_text
 
@@ -48,7 +48,7 @@ class SparsePoints:
         xyz = real_array(self.xyz, "xyz", (None, 3), batched=False, finite=True)
         n = len(xyz)
         error = real_array(self.error, "error", (n,), batched=False)
-        rgb, ids = (np.asarray(v.detach().cpu().numpy() if hasattr(v, "detach") else v) for v in (self.rgb, self.ids))
+        rgb, ids = host(self.rgb), host(self.ids)
         for array, name, tail in ((rgb, "rgb", (n, 3)), (ids, "ids", (n,))):
             if not np.issubdtype(array.dtype, np.integer):
                 raise CamcalError(f"{name} must be integers; got dtype {array.dtype}")

@@ -29,12 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from .._backend import coerce
-from .._checks import check_choice, check_finite, check_instance, check_planes, check_shape
+from .._checks import check_choice, check_instance, check_planes, real_array
 from ..conventions import API_PRESETS, ClipSpace, clip_space
 from ..intrinsics import Intrinsics
 from ..projection import projection_from_intrinsics
-from ..reference import as_float64, matrix_projection, opencv_pixels
+from ..reference import matrix_projection, opencv_pixels
 from .capabilities import by_convention, check_backend, check_depth_format
 from .scene import ReferencePlane, reference_plane
 from .tolerances import DEPTH_ULPS, depth_errors, depth_quantum, pixel_tolerance
@@ -94,11 +93,7 @@ class RendererCheck:
 
 def _one_matrix(matrix: Any) -> np.ndarray:
     """The (4, 4) matrix checked, as float64: real numbers (numpy or torch), all finite."""
-    _, (given,) = coerce([matrix], ["matrix"])
-    M = as_float64(given)
-    check_shape(M, (4, 4), "matrix", batched=False)
-    check_finite(np, M, "matrix")
-    return M
+    return real_array(matrix, "matrix", (4, 4), batched=False, finite=True)
 
 
 def _worst(values: np.ndarray, covered: np.ndarray) -> float:

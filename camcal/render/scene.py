@@ -81,7 +81,10 @@ class ReferencePlane:
     def inverse_depth(self, u: Any, v: Any) -> np.ndarray:
         """1/z of the plane on the ray through pixel (u, v), affine in u and v; (u, v) lie
         on the plane's extent, :data:`SCENE_MARGIN_PX` past every image border."""
-        u, v = self._pixels(u, v)
+        return self._inverse_depth(*self._pixels(u, v))
+
+    def _inverse_depth(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:meth:`inverse_depth` of pixels already checked by :meth:`_pixels`."""
         s = (u - self.u0) / (self.u1 - self.u0)
         t = (v - self.v0) / (self.v1 - self.v0)
         return self.q_far + (self.q_near - self.q_far) * (0.35 * s + 0.65 * t)
@@ -102,7 +105,7 @@ class ReferencePlane:
     def points(self, u: Any, v: Any) -> np.ndarray:
         """(..., 3) OpenCV camera-frame points of the plane on the rays through pixels (u, v)."""
         u, v = self._pixels(u, v)
-        return camera_points(self.cam, u, v, self.depth(u, v))
+        return camera_points(self.cam, u, v, 1.0 / self._inverse_depth(u, v))
 
     def mesh(self, subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """``(points (N, 3), triangles (M, 3))``: the plane as a grid of ``subdivisions`` x
