@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import check_finite, check_positive_scalar, check_shape
+from ._checks import check_positive_scalar, real_array
 from .errors import CamcalError
 from .formats._io import write_atomic
 from .formats._record import Camera
@@ -368,9 +368,7 @@ def plot_cameras(
     if points is not None:
         subsample = getattr(points, "subsample", None)
         chosen = subsample(max_points) if subsample is not None else points
-        xyz = np.asarray(getattr(chosen, "xyz", chosen), dtype=np.float64)
-        check_shape(xyz, (None, 3), "points", batched=False)
-        check_finite(np, xyz, "points")
+        xyz = real_array(getattr(chosen, "xyz", chosen), "points", (None, 3), batched=False, finite=True)
         total = len(points) if subsample is not None else len(xyz)
         if subsample is None and len(xyz) > max_points:
             xyz = xyz[np.sort(np.random.default_rng(0).choice(len(xyz), size=max_points, replace=False))]

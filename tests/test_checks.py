@@ -472,3 +472,15 @@ def test_torch_planes_on_a_frozen_batch_convert_without_a_warning():
         M = batch.view_projection(torch.tensor(0.1, dtype=torch.float64), 10.0)
     np.testing.assert_array_equal(np.asarray(P), batch.projection(0.1, 10.0))
     np.testing.assert_array_equal(np.asarray(M), batch.view_projection(0.1, 10.0))
+
+
+@pytest.mark.parametrize("points", [np.array([[1 + 2j, 0.0, 1.0]]), np.array([["1", "0", "1"]]), np.zeros((2, 2))])
+def test_plotted_points_follow_the_array_rule(points, tmp_path):
+    """plot_cameras' points are read by real_array: complex points lost their imaginary part
+    and text was parsed as numbers."""
+    pytest.importorskip("plotly")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(camcal.CamcalError, match="^points must "):
+            camcal.plot_cameras(POSED, tmp_path / "cameras.html", points=points)
+    assert not list(tmp_path.iterdir())

@@ -410,3 +410,69 @@ def test_hostile_thread_counts_are_one_error_line_and_write_nothing(tmp_path, mo
         written[value] = out.read_bytes()
         out.unlink()
     assert written["1"] == written["2"] == written["7"]
+
+
+# --- the Python API: every argument of the main calls, replaced in turn by a hostile value ---
+
+HOSTILE_ARGUMENTS = [
+    None, "x", True, np.True_, [], [1.0], {}, float("nan"), float("inf"), -1, 0, 10**400,
+    np.zeros((2, 3)), np.zeros((0, 4, 4)), np.ones((2, 2, 2)), 1 + 2j, object(), np.array(["1.0"]),
+]
+
+
+def _api_calls() -> dict[str, tuple[object, tuple, dict]]:
+    import camcal
+    from camcal.formats import Distortion
+
+    K = camcal.Intrinsics(500.0, 500.0, 319.5, 239.5, 640, 480)
+    P = camcal.projection_from_intrinsics(K, 0.1, 100.0)
+    lens = Camera(camcal.Intrinsics(60.0, 60.0, 31.5, 23.5, 64, 48), Distortion("plumb_bob", (-0.2, 0, 0, 0, 0)))
+    R, t = camcal.rotation_from_rvec(np.array([0.1, -0.2, 0.05])), np.array([0.0, 0.0, 2.0])
+    return {
+        "projection_from_intrinsics": (camcal.projection_from_intrinsics, (K, 0.1, 100.0), {"api": "vulkan"}),
+        "intrinsics_from_projection": (camcal.intrinsics_from_projection, (P, 640, 480), {}),
+        "frustum_from_intrinsics": (camcal.frustum_from_intrinsics, (K, 0.1, 100.0), {}),
+        "view_projection_from_camera": (camcal.view_projection_from_camera, (K, R, t, 0.1, 100.0), {}),
+        "camera_projection_from_intrinsics": (camcal.camera_projection_from_intrinsics, (K, R, t), {}),
+        "ndc_from_pixel": (camcal.ndc_from_pixel, (319.5, 239.5, 640, 480), {}),
+        "pixel_from_ndc": (camcal.pixel_from_ndc, (0.5, -0.5, 640, 480), {}),
+        "ndc_depth_from_distance": (camcal.ndc_depth_from_distance, (np.array([1.0, 10.0]), 0.1, 100.0), {}),
+        "distance_from_depth_buffer": (camcal.distance_from_depth_buffer, (np.array([0.2, 0.9]), 0.1, 100.0), {}),
+        "matrix_from_memory": (camcal.matrix_from_memory, (P.reshape(16),), {"layout": "row_major"}),
+        "shader_literal": (camcal.shader_literal, (P, "glsl"), {}),
+        "quaternion_from_rotation": (camcal.quaternion_from_rotation, (R,), {"scalar_first": True}),
+        "crop_intrinsics": (camcal.crop_intrinsics, (K, 10, 20, 320, 240), {}),
+        "verify": (camcal.verify, (K, 0.1, 100.0), {"points": 10}),
+        "pixels_from_points": (camcal.pixels_from_points, (lens, np.array([[0.1, 0.0, 1.0]])), {}),
+        "distorted_render": (camcal.distorted_render, (lens, 0.5, 50.0), {"oversample": 1.0}),
+        "Intrinsics": (camcal.Intrinsics, (500.0, 500.0, 319.5, 239.5, 640, 480), {}),
+        "Camera": (Camera, (K, None, R, t), {"name": "a"}),
+        "clip_space": (camcal.clip_space, ("opengl",), {"reversed_z": True}),
+    }
+
+
+API_CALLS = sorted(_api_calls())
+
+
+@pytest.mark.parametrize("name", API_CALLS)
+def test_every_argument_of_the_main_calls_is_answered_or_refused_by_name(name):
+    """Each argument of each call replaced in turn by each hostile value: the call returns,
+    or raises CamcalError; never another exception, never a warning."""
+    function, args, kwargs = _api_calls()[name]
+    slots = [("arg", i) for i in range(len(args))] + [("kw", k) for k in kwargs]
+    for kind, slot in slots:
+        for value in HOSTILE_ARGUMENTS:
+            call_args, call_kwargs = list(args), dict(kwargs)
+            if kind == "arg":
+                call_args[slot] = value
+            else:
+                call_kwargs[slot] = value
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                try:
+                    with _time_limit(CASE_SECONDS):
+                        function(*call_args, **call_kwargs)
+                except CamcalError:
+                    pass
+                except Exception as error:
+                    pytest.fail(f"{name} {kind} {slot} = {value!r:.60}: {type(error).__name__}: {str(error)[:200]}")
